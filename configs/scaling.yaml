@@ -1,0 +1,21 @@
+# Particle-count scaling of the bench cut: the same window of simulated time at a ladder of disc
+# radii, each rung in a fresh process.
+#   python -m coupling.scaling configs/scaling.yaml [--out DIR] [--rungs 0,1] [--arch cuda]
+# Writes runs/scaling/scaling.csv, scaling.png and summary.json (fitted cost exponent).
+base_config: bench.yaml             # relative to this file's folder
+keys:                               # where the study's values go in the coupled run's config
+  disc_radius: bed.disc_radius_m
+  duration: run.duration_s
+  arch: run.arch
+duration_s: 0.2                     # simulated window per rung [s]: the teeth reach the bed
+                                    # ~0.1 s in (configs/bench.yaml), so the last half is cutting
+timeout_s: 5400                     # a rung still running after this is killed, recorded as timeout
+set:                                # the same for every rung: timing, not pictures
+  output.plots: false
+  output.gif: false
+  output.vtk_interval_s: null
+  checkpoint.interval_s: null
+ladder:
+  halvings: 3                       # radius r0, r0/2, r0/4, r0/8 with r0 = 25 mm from bench.yaml:
+                                    # in 2-D ~4x the discs per halving (~16k, 64k, 256k, ~1M)
+fit_min_n_discs: 50000              # the cost exponent is fitted from ~60k discs up (issue 5)

@@ -1,0 +1,230 @@
+# References, sources and tolerances of `python -m coupling.validate`, keyed by case id.
+# A case whose entry is missing here has no source and no tolerance: it is reported as
+# "reference missing" and fails the run.  `value` is a fixed reference; where a case computes its
+# reference from a formula (cited in `source`), `value` is left out.
+# compare: value (rel_tol / abs_tol) | range [lo, hi] (+ margin) | upper_bound | lower_bound.
+# Paper = Demirel & Frimpong, "Dragline dynamic modelling for efficient excavation" (seed paper).
+
+# ---------------------------------------------------------------- 1. the paper, front end alone
+paper.closure_error:
+  source: "Paper Sec. 4 (acceptance tolerance 1e-6 m) and Sec. 5 / Fig. 4 (maximum |E| about 4e-8 m)"
+  compare: upper_bound
+  value: 1.0e-6
+  unit: m
+  why_tolerance: "the paper's own acceptance limit for the loop-closure error of Eq. 10"
+paper.alpha4:
+  source: "Paper Sec. 5 / Fig. 6: 1.06e-3 <= alpha4 <= 1.08e-3 rad/s^2 (compared with the middle, 1.07e-3)"
+  compare: factor
+  value: 1.07e-3
+  factor: 3.0
+  unit: rad/s^2
+  why_tolerance: "same sign and within a factor 3: the paper does not give R1, the fairlead position or the initial rope lengths, so the geometry is reconstructed"
+paper.alpha6:
+  source: "Paper Sec. 5 / Fig. 6: -1.3e-3 <= alpha6 <= -0.75e-3 rad/s^2 (compared with the middle, -1.025e-3)"
+  compare: factor
+  value: -1.025e-3
+  factor: 3.0
+  unit: rad/s^2
+  why_tolerance: "same sign and within a factor 3, geometry reconstructed as for alpha4"
+paper.hoist_rate_change:
+  source: "Paper Table 1: linear hoist acceleration r4'' = 0.01 m/s^2, held over the run (Delta r4' = r4'' T)"
+  compare: value
+  rel_tol: 0.02
+  unit: m/s
+  why_tolerance: "the prescribed motion must be followed; 2% covers the finite-difference rate of the recorded rope length"
+paper.drag_rate_change:
+  source: "Paper Table 1: linear drag acceleration r6'' = -0.03 m/s^2, held over the run (Delta r6' = r6'' T)"
+  compare: value
+  rel_tol: 0.02
+  unit: m/s
+  why_tolerance: "as for the hoist rope"
+paper.hoist_speed_peak:
+  source: "Paper Sec. 5 body: 'the linear change in both drag and hoist ropes are 0.85 m/sec and 0.75 m/sec, respectively' (hoist 0.75 m/s)"
+  compare: value
+  value: 0.75
+  rel_tol: 0.2
+  unit: m/s
+  why_tolerance: "Table 1 gives the hoist speed as 0.5-0.7 m/s; 20% spans the table's range against the body's figure"
+paper.drag_speed_peak:
+  source: "Paper Sec. 5 body: drag rope 0.85 m/s (same sentence); Table 1: drag speed -0.7 to -0.5 m/s"
+  compare: value
+  value: 0.85
+  rel_tol: 0.2
+  unit: m/s
+  why_tolerance: "as for the hoist rope"
+paper.cutting_peak:
+  source: "Paper Sec. 5 body / Fig. 9: maximum cutting resistance about 100 kN (the abstract says 200 kN)"
+  compare: factor
+  value: 1.0e5
+  factor: 2.0
+  unit: N
+  why_tolerance: "factor-of-two band: the paper's load came from its own 2-D DEM of unstated size and material, ours from the McKyes equation"
+paper.cutting_peak_time:
+  source: "Paper Sec. 5 body / Fig. 9: the peak occurs at 2.5 s, when the teeth are fully engaged"
+  compare: value
+  value: 2.5
+  abs_tol: 2.5
+  unit: s
+  why_tolerance: "within the first 5 s of the 20 s dig"
+paper.drag_peak:
+  source: "Paper Sec. 5 body / Fig. 10: maximum drag force about 200 kN at 20 s (the abstract says 100 kN)"
+  compare: factor
+  value: 2.0e5
+  factor: 2.0
+  unit: N
+  why_tolerance: "factor-of-two band, load model differs (see cutting_peak)"
+paper.drag_peak_time:
+  source: "Paper Sec. 5 body / Fig. 10: drag peak at 20 s (end of the run)"
+  compare: value
+  value: 20.0
+  abs_tol: 2.5
+  unit: s
+  why_tolerance: "the last eighth of the run"
+paper.hoist_peak:
+  source: "Paper Sec. 5 body / Fig. 10: maximum hoist force about 75 kN at 15 s"
+  compare: factor
+  value: 7.5e4
+  factor: 2.0
+  unit: N
+  why_tolerance: "factor-of-two band, as for the other force peaks"
+paper.hoist_peak_time:
+  source: "Paper Sec. 5 body / Fig. 10: hoist peak at 15 s, 'at which the bucket is filled completely'"
+  compare: value
+  value: 15.0
+  abs_tol: 2.5
+  unit: s
+  why_tolerance: "as for the drag peak time"
+
+# ---------------------------------------------------------------- 2. DEM contact physics
+contact.restitution_unclipped:
+  source: "Linear spring-dashpot with attractive force allowed: e = exp(-pi zeta / sqrt(1 - zeta^2)) (Schwager & Poeschel, Phys. Rev. E 77, 011304, 2008, Eq. 8)"
+  compare: value
+  rel_tol: 0.01
+  unit: "-"
+  why_tolerance: "1%: the engine issue's acceptance for two-disc restitution"
+contact.duration_unclipped:
+  source: "t_c = pi / (omega_0 sqrt(1 - zeta^2)), omega_0 = sqrt(k_n / m_eff) (Schwager & Poeschel 2008, Eq. 7)"
+  compare: value
+  rel_tol: 0.01
+  unit: s
+  why_tolerance: "1%; the duration is resolved to dt = t_c / 400"
+contact.restitution_clipped:
+  source: "Configured restitution; with the normal force clipped at zero the damping is corrected so that the contact still returns e (Schwager & Poeschel 2008, Sec. III)"
+  compare: value
+  rel_tol: 0.01
+  unit: "-"
+  why_tolerance: "1%: the engine issue's acceptance"
+contact.duration_clipped:
+  source: "Force-contact duration of the clipped linear dashpot: omega_d t* with cot(omega_d t*) = (2 zeta^2 - 1) / (2 zeta sqrt(1 - zeta^2)) (Schwager & Poeschel 2008, Sec. III)"
+  compare: value
+  rel_tol: 0.01
+  unit: s
+  why_tolerance: "1%, duration resolved to t_c / 400"
+contact.incline_rolling:
+  source: "Rolling without slip of a uniform disc (I = m r^2/2): a = g sin(theta) / (1 + I/(m r^2)) = (2/3) g sin(theta) (rigid-body dynamics; no slip since mu >= tan(theta)/3)"
+  compare: value
+  rel_tol: 0.02
+  unit: m/s^2
+  why_tolerance: "2%: the engine issue's acceptance; the tangential spring adds a small elastic creep"
+contact.incline_sliding:
+  source: "Coulomb sliding (mu < tan(theta)/3): a = g (sin(theta) - mu cos(theta))"
+  compare: value
+  rel_tol: 0.02
+  unit: m/s^2
+  why_tolerance: "2%, as for rolling"
+contact.bed_wall_force:
+  source: "Static equilibrium of a settled bed: the walls carry the whole weight, sum F_y / sum m g = 1"
+  compare: value
+  abs_tol: 0.005
+  unit: "-"
+  why_tolerance: "0.5%: the engine issue's acceptance; the residual is the bed's remaining kinetic rattle"
+
+# ---------------------------------------------------------------- 3. granular behaviour
+granular.repose_no_rolling:
+  source: "Trend, not a single published value: without rolling resistance frictional discs or spheres form shallow heaps, the angle rising with sliding friction (Zhou, Xu, Yu & Zulli, Phys. Rev. E 64, 021301, 2001; Ai, Chen, Rotter & Ooi, Powder Technol. 206, 269, 2011)"
+  compare: range
+  range: [10.0, 30.0]
+  unit: deg
+  why_tolerance: "a band, chosen by us, around the shallow heaps reported for round particles without rolling resistance; we do not know a published 2-D value for this exact contact law"
+granular.repose_bench:
+  source: "Trend: rolling resistance raises the angle of repose above the no-rolling value (Zhou et al. 2001, PRE 64, 021301; Ai et al. 2011, Powder Technol. 206, 269, EPSD model); the angle of repose of dry cohesionless soils is about 30-40 deg"
+  compare: range
+  range: [12.0, 40.0]
+  unit: deg
+  why_tolerance: "band chosen by us: from the low no-rolling heaps up to the natural-soil range; mu_r = 0.05 is weak, so this heap may sit near the no-rolling angle"
+granular.repose_rolling:
+  source: "Trend: rolling resistance raises the angle of repose (Zhou et al. 2001, PRE 64, 021301; Ai et al. 2011, Powder Technol. 206, 269, EPSD model); angles of natural cohesionless soils 30-40 deg"
+  compare: range
+  range: [18.0, 40.0]
+  unit: deg
+  why_tolerance: "band chosen by us from the trend and the natural-soil range"
+granular.repose_increase:
+  source: "Trend: rolling resistance raises the angle of repose (Zhou et al. 2001, PRE 64, 021301, Figs. on rolling friction; Ai et al. 2011)"
+  compare: lower_bound
+  value: 2.0
+  unit: deg
+  why_tolerance: "at least 2 deg, above the scatter of one heap (a few deg)"
+granular.packing_fraction:
+  source: "Between frictional random loose jamming of discs (~0.77 at high friction; Shundyak, van Hecke & van Saarloos, Phys. Rev. E 75, 010301, 2007) and hexagonal packing pi/(2 sqrt 3) = 0.9069; frictionless random close packing 0.82-0.84 (Berryman, Phys. Rev. A 27, 1053, 1983; O'Hern et al., Phys. Rev. E 68, 011306, 2003)"
+  compare: range
+  range: [0.77, 0.9069]
+  unit: "-"
+  why_tolerance: "physical bounds for a settled frictional disc bed"
+
+# ---------------------------------------------------------------- 4. cutting
+cutting.mckyes_depth1: &mckyes
+  source: "McKyes fundamental earthmoving equation (McKyes 1985, Soil Cutting and Tillage, ch. 4; Reece 1964), c = c_a = q = 0, beta = 90 deg, delta = atan(mu_wall), phi from the repose test; mech.mckyes_cutting_force"
+  compare: value
+  rel_tol: 0.5
+  unit: N/m
+  why_tolerance: "50%: a few-disc-deep 2-D DEM cut against a continuum limit-equilibrium model whose phi is estimated from the angle of repose (a lower bound of the peak friction angle of a dense bed)"
+cutting.mckyes_depth2: *mckyes
+cutting.mckyes_depth3: *mckyes
+cutting.rankine_depth1: &rankine
+  source: "Rankine passive thrust on a smooth vertical wall with a uniform surcharge: F = (0.5 gamma d^2 + q d) K_p w, K_p = (1 + sin phi)/(1 - sin phi) (Rankine 1857; gravity term mech.rankine_passive_force)"
+  compare: lower_bound
+  unit: N/m
+  why_tolerance: "a lower bound: wall friction raises the passive thrust above the smooth-wall value (Coulomb 1776 wedge with wall friction), and the DEM blade has friction 0.5"
+cutting.rankine_depth2: *rankine
+cutting.rankine_depth3: *rankine
+cutting.depth_exponent:
+  source: "Gravity term of McKyes and Rankine: F ~ gamma d^2, so n = 2 for cohesionless material without surcharge"
+  compare: value
+  value: 2.0
+  abs_tol: 0.4
+  unit: "-"
+  why_tolerance: "+-0.4: three depths only, a few discs deep; a surcharge of bulldozed material adds a d^1 term"
+cutting.energy_balance:
+  source: "Work-energy theorem for the disc bed: work of the kinematic blade = Delta(KE + gravitational PE + elastic contact energy) + energy dissipated by contact damping and friction"
+  compare: value
+  rel_tol: 0.02
+  unit: J
+  why_tolerance: "2%: the engine integrates the dissipated power per step; the remainder is the time-discretisation error of symplectic Euler"
+
+# ---------------------------------------------------------------- 5. convergence
+convergence.cutting_radius_halving:
+  source: "Self-convergence (grid-convergence practice, Roache 1998): the result on the finest rung is the reference for the next coarser rung"
+  compare: value
+  rel_tol: 0.25
+  unit: N
+  why_tolerance: "25%: in --quick the coarse rung has only 4-5 discs across the cut depth; expect tighter agreement in the full ladder"
+
+# ---------------------------------------------------------------- 6. the coupled bench
+coupled.energy_balance:
+  source: "Work-energy theorem for the front end as an open system (mechanism.energy): W_winch + W_load = Delta(KE + PE) - integral(flux) dt"
+  compare: value
+  rel_tol: 0.05
+  unit: J
+  why_tolerance: "5%: the integrals are trapezoidal sums over the recorded output rows"
+coupled.bed_energy:
+  source: "DEM energy conservation: work done on the bed by the bucket = Delta(KE + PE) of the discs + energy dissipated in contacts (damping, friction)"
+  compare: value
+  rel_tol: 0.05
+  unit: J
+  why_tolerance: "5%, sampling of the output rows"
+coupled.carry_support:
+  source: "Static equilibrium of bucket, rigging and payload hanging on the ropes: -(F54y + F56y) = (m_bucket + m_payload) g"
+  compare: value
+  rel_tol: 0.1
+  unit: N
+  why_tolerance: "10%: inertia of the moving bucket and payload discs not all resting on the bucket"

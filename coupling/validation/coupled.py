@@ -1,0 +1,157 @@
+"""Case 6: the coupled bench (``python -m coupling.run``): energy balance and the carried payload.
+
+Energy (open system, integrated over the run; mechanism.energy documents the rate form):
+    W_winch + W_load = Delta(KE + PE)_front end - integral(flux) dt
+with W_winch = integral(P_hoist + P_drag + P_hold) dt (winches and any torque holding a prescribed
+angle), W_load = integral(P_load) dt the work of the bed's wrench on the bucket (negative while
+cutting: -W_load is the work the bucket does on the bed), front-end KE + PE of the ropes and the
+bucket with rigging from ``mech.energy`` evaluated on the recorded state, and the rope-material flux
+term.  The winch work is thus compared with the potential-energy rise of the bucket (front-end term)
+plus the work done on the bed; the bed turns that work into the payload's potential energy, kinetic
+energy and dissipation (contact damping and friction).  When the run records the DEM's energy
+accounting (columns ``bed_dissipated_J``, ``bed_potential_J``, ``bed_kinetic_J``), the work on the
+bed is also checked against it.
+
+Carrying: while the bucket holds its payload clear of the bed (teeth force small, payload near its
+maximum), the ropes hold bucket, rigging and payload: vertical rope support on link 5,
+-(F54y + F56y) (F_ij is the force link i exerts on link j), equals (m_bucket + m_payload) g up to the
+inertia of the moving bucket (static equilibrium, Newton's first law).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import plotting
+from .data import REPO, need, read_csv, read_json
+from .report import Measured
+from .runner import Context, case_group
+
+G = 9.81
+
+
+def _trapz(y: np.ndarray, t: np.ndarray) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def _coupled_run(ctx: Context) -> tuple[Path, Path, list[str]]:
+    """The run folder to validate: ``--coupled-run DIR`` if given, else run the config now."""
+    given = ctx.options.get("coupled_run")
+    cfg = Path(ctx.options.get("coupled_config") or
+               REPO / "configs" / ("smoke.yaml" if ctx.quick else "bench.yaml"))
+    overrides = list(ctx.options.get("coupled_set") or [])
+    if given:
+        return Path(given), cfg, overrides
+    if not cfg.is_file():
+        raise FileNotFoundError(f"coupled config {cfg} not found (issue 4 provides it)")
+    out = ctx.work_dir / f"coupled_{cfg.stem}"
+    from coupling import run as crun
+
+    argv = [str(cfg), "--out", str(out), "--quiet"] + sum((["--set", s] for s in overrides), [])
+    ctx.log("[validate]   coupling.run.main(" + " ".join(argv) + ")")
+    rc = crun.main(argv)
+    if rc != 0 or not (out / "summary.json").is_file():
+        raise RuntimeError(f"coupling.run exited {rc} for {cfg}; no summary.json in {out}")
+    return out, cfg, overrides
+
+
+def _model_for(cfg_path: Path, overrides: list[str]):
+    import mechanism as mech
+    from coupling.config import load_config, mechanism_dict
+
+    cfg, cfg_dir = load_config(cfg_path, overrides)
+    return mech.model_from_dict(mechanism_dict(cfg, cfg_dir))
+
+
+@case_group("coupled", [
+    ("coupled.energy_balance", "Winch work vs front-end energy rise plus work done on the bed"),
+    ("coupled.bed_energy", "Work done on the bed vs its potential + kinetic energy rise + dissipation"),
+    ("coupled.carry_support", "Vertical rope support vs bucket + payload weight while carrying"),
+])
+def bench(ctx: Context) -> dict[str, Measured]:
+    import mechanism as mech
+
+    run_dir, cfg_path, overrides = _coupled_run(ctx)
+    ts = read_csv(run_dir / "timeseries.csv")
+    summary = read_json(run_dir / "summary.json")
+    need(ts, "t_s", "hoist_power_W", "drag_power_W", "load_power_W", "payload_kg", "F54y_N", "F56y_N",
+         "r4_m", "r6_m", "r4_dot_m_s", "r6_dot_m_s", "theta4_rad", "theta5_rad", "theta6_rad",
+         "omega4_rad_s", "omega5_rad_s", "omega6_rad_s", "cutting_resistance_N")
+    model = _model_for(cfg_path, overrides)
+    t = ts["t_s"]
+    run = {"run": str(run_dir), "config": cfg_path.name, "n_discs": summary.get("n_discs"),
+           "disc_radius_m": summary.get("disc_radius_m"), "simulated_time_s": summary.get("simulated_time_s"),
+           "rows": int(t.size)}
+    out: dict[str, Measured] = {}
+
+    # ---- energy balance of the front end
+    p_w = ts["hoist_power_W"] + ts["drag_power_W"] + ts.get("hold_power_W", np.zeros_like(t))
+    W_winch = _trapz(p_w, t)                              # J
+    W_load = _trapz(ts["load_power_W"], t)                # J, work of the bed on the bucket
+    E, flux = [], []
+    for k in range(t.size):
+        q = tuple(float(ts[c][k]) for c in ("r4_m", "r6_m", "r4_dot_m_s", "r6_dot_m_s", "theta4_rad",
+                                             "theta5_rad", "theta6_rad", "omega4_rad_s",
+                                             "omega5_rad_s", "omega6_rad_s"))
+        ke, pe, fl = mech.energy(model, q)
+        E.append(ke + pe)
+        flux.append(fl)
+    E, flux = np.asarray(E), np.asarray(flux)
+    dE = float(E[-1] - E[0])
+    rhs = dE - _trapz(flux, t) - W_load                   # = winch work if energy is conserved, J
+    out["coupled.energy_balance"] = Measured(
+        W_winch, dict(run, front_end_energy_rise_J=dE, work_on_bed_J=-W_load,
+                      rope_flux_J=_trapz(flux, t)),
+        reference_value=rhs,
+        note="rows are sampled at the output interval, so the trapezoidal integrals carry a sampling "
+             "error that shrinks with the output interval.")
+
+    # ---- the bed's own balance, if the run recorded the DEM's energy accounting
+    bed_cols = ("bed_dissipated_J", "bed_potential_J", "bed_kinetic_J")
+    if all(c in ts for c in bed_cols):
+        d_bed = sum(float(ts[c][-1] - ts[c][0]) for c in bed_cols)
+        out["coupled.bed_energy"] = Measured(-W_load, dict(run, bed_energy_rise_plus_dissipation_J=d_bed),
+                                             reference_value=d_bed)
+    else:
+        out["coupled.bed_energy"] = RuntimeError(
+            f"the run's timeseries.csv has no {', '.join(bed_cols)} columns: coupling.run does not record "
+            "the DEM's energy accounting (Simulation(track_energy=True), sim.energies()), so the bed side "
+            f"of the balance cannot be checked (work done on the bed by the bucket: {-W_load:.4g} J)")
+
+    # ---- carrying: rope support vs weight
+    cut = ts["cutting_resistance_N"]
+    pk = ts["payload_kg"]
+    m5 = float(model.cfg.bucket.mass_kg)
+    carry = (pk >= 0.8 * np.nanmax(pk)) & (cut <= 0.05 * max(np.nanmax(cut), 1e-9)) & (np.nanmax(pk) > 0)
+    fig, ax = plotting.new(2, 1, size=(7, 6), sharex=True)
+    support = -(ts["F54y_N"] + ts["F56y_N"])
+    weight = (m5 + pk) * G
+    ax[0, 0].plot(t, support / 1e3, label="rope support -(F54y + F56y)")
+    ax[0, 0].plot(t, weight / 1e3, label="(m_bucket + payload) g")
+    if "hoist_tension_N" in ts:
+        ax[0, 0].plot(t, ts["hoist_tension_N"] / 1e3, label="hoist tension", lw=0.8)
+    ax[0, 0].fill_between(t, 0, np.where(carry, np.nanmax(support) / 1e3, 0), alpha=0.1, label="carrying")
+    ax[0, 0].set_ylabel("kN"); ax[0, 0].legend(fontsize=8)
+    ax[1, 0].plot(t, np.cumsum(np.r_[0, 0.5 * (p_w[1:] + p_w[:-1]) * np.diff(t)]) / 1e3, label="winch work")
+    ax[1, 0].plot(t, (E - E[0]) / 1e3, label="front-end KE + PE rise")
+    ax[1, 0].plot(t, -np.cumsum(np.r_[0, 0.5 * (ts['load_power_W'][1:] + ts['load_power_W'][:-1]) * np.diff(t)]) / 1e3,
+                  label="work on the bed")
+    ax[1, 0].set_xlabel("t [s]"); ax[1, 0].set_ylabel("kJ"); ax[1, 0].legend(fontsize=8)
+    path = plotting.save(fig, ctx.fig_dir / "coupled_bench.png")
+    for m in out.values():
+        if isinstance(m, Measured):
+            m.figures.append(path)
+    if carry.sum() >= 3:
+        out["coupled.carry_support"] = Measured(
+            float(np.mean(support[carry])), dict(run, carrying_rows=int(carry.sum()), bucket_mass_kg=m5,
+                                                 payload_kg=float(np.mean(pk[carry]))),
+            reference_value=float(np.mean(weight[carry])), figures=[path],
+            note=f"hoist tension / payload weight while carrying: "
+                 f"{np.mean(ts['hoist_tension_N'][carry]) / max(np.mean(pk[carry]) * G, 1e-9):.2f}")
+    else:
+        out["coupled.carry_support"] = Measured(
+            None, dict(run, max_payload_kg=float(np.nanmax(pk))), figures=[path],
+            note="the run never carries: no rows with payload >= 80% of its maximum and the teeth force "
+                 "<= 5% of its peak.")
+    return out

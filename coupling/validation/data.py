@@ -1,0 +1,52 @@
+"""Reading what other commands wrote (CSV time series, JSON summaries) and running them."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A CSV with a header row as {column: float array}; non-numeric cells become NaN."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise ValueError(f"{path} is empty")
+    head, body = rows[0], rows[1:]
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(head):
+        vals = []
+        for row in body:
+            try:
+                vals.append(float(row[j]))
+            except (ValueError, IndexError):
+                vals.append(np.nan)
+        cols[name.strip()] = np.asarray(vals, dtype=float)
+    return cols
+
+
+def read_json(path: str | os.PathLike) -> dict:
+    return json.loads(Path(path).read_text())
+
+
+def need(cols: dict, *names: str) -> None:
+    missing = [n for n in names if n not in cols]
+    if missing:
+        raise KeyError(f"column(s) {missing} missing; present: {sorted(cols)[:40]}")
+
+
+def run_module(module: str, args: list[str], timeout_s: float, log=print) -> None:
+    """``python -m module args`` in a fresh process from the repository root; raise on failure."""
+    cmd = [sys.executable, "-m", module, *map(str, args)]
+    log("[validate]   $ " + " ".join(cmd))
+    p = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout_s)
+    if p.returncode != 0:
+        tail = (p.stdout[-1500:] + "\n" + p.stderr[-2500:]).strip()
+        raise RuntimeError(f"`python -m {module}` exited {p.returncode}: {tail}")

@@ -1,0 +1,295 @@
+"""Newton-Euler dynamics of the moving links (hoist rope 4, rigging+bucket 5, drag rope 6) as one sparse
+linear system (the paper's simultaneous constraint method, Eq. 7), and the boom statics.
+
+Sign convention: F_ij is the force link i exerts on link j, world frame (x toward the bucket, y up), N.
+Link 1 is the ground/house (fairlead), 3 the point sheave, 2 the boom.
+
+Rope model (the paper treats ropes as rigid links; here the rope *material* is followed so that the
+power balance is exact).  The hoist rope leaves the sheave at the tangent point T = B + r3 n4 and its
+material at distance s from T moves with v(s) = (r4' - r3 omega4) e4 + s omega4 n4 (inextensible,
+the tangent point T itself slides at -r3 omega4 e4).  Summing m a over the material in the free span
+(mass m4 = lambda4 r4) gives the "centre-of-mass acceleration" of Eq. 9 for a sliding rope:
+    A4 = (r4'' - r3 alpha4 - r4 omega4^2 / 2) e4 + ((2 r4' - r3 omega4) omega4 + r4 alpha4 / 2) n4
+and the moment of m a about T:
+    M4 = m4 [ (2 r4' - r3 omega4) omega4 r4 / 2 + alpha4 r4^2 / 3 ]
+(r4^2/3 = Eq. 8: m r^2/12 about the COM plus m (r/2)^2 parallel-axis shift). The drag rope from the
+fairlead F (a point) is the same with r3 = 0.  The rigging with the bucket is a rigid body whose COM
+acceleration is Eq. 9: A5 = a_D + alpha5 k x rho - omega5^2 rho, rho = COM - D.
+
+Unknowns: F34, F54, F65, F16 (2 each), then tau5 (prescribed theta5: the torque link 1 exerts on link 5
+to hold the prescribed angle, a pure couple) or alpha5 (free theta5), then r4'', r6'' in motor mode.
+Equations: force x, y and moment for links 4, 5, 6 (9 rows); two drum equations in motor mode.
+
+Winch convention (also in docs/MECHANISM.md): the hoist tension is T_h = -F34 . e4, the rope tension at
+the point the rope leaves the frictionless sheave (equal to the tension running back to the drum);
+the drag tension T_d = -F16 . e6 at the fairlead.  Winch power = tension x haul-in speed of the rope
+material at that point: P_h = T_h (r3 omega4 - r4'), P_d = T_d (-r6').  The transverse part of F34
+(the sheave's radial reaction) and of F16 act on material that moves along the rope and do no work.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .kinematics import accelerations
+
+# unknown indices
+F34X, F34Y, F54X, F54Y, F65X, F65Y, F16X, F16Y, Q5 = range(9)   # Q5 = tau5 or alpha5
+R4DD, R6DD = 9, 10
+
+
+class NewtonEulerSystem:
+    """Sparse pattern built once for a given mode; `solve` refills the values and solves."""
+
+    def __init__(self, model, theta5_free: bool, motors: bool, solver: str = "splu"):
+        self.model = model
+        self.free = theta5_free
+        self.motors = motors
+        self.solver = solver
+        self.n = 11 if motors else 9
+        n = self.n
+        # z = unknown accelerations: alpha5 (free), r4'', r6'' (motors)
+        self.zcols = ([Q5] if theta5_free else []) + ([R4DD, R6DD] if motors else [])
+        fixed = [
+            (0, F34X), (0, F54X), (1, F34Y), (1, F54Y), (2, F54X), (2, F54Y),
+            (3, F65X), (3, F54X), (4, F65Y), (4, F54Y), (5, F65X), (5, F65Y), (5, F54X), (5, F54Y),
+            (6, F16X), (6, F65X), (7, F16Y), (7, F65Y), (8, F65X), (8, F65Y),
+        ]
+        if not theta5_free:
+            fixed.append((5, Q5))
+        if motors:
+            fixed += [(9, F34X), (9, F34Y), (10, F16X), (10, F16Y)]
+        dense_z = [(r, c) for c in self.zcols for r in range(n)]
+        self.pattern = fixed + dense_z
+        rows = np.array([p[0] for p in self.pattern])
+        cols = np.array([p[1] for p in self.pattern])
+        # CSC built once; `perm` maps pattern order -> CSC data order
+        order = np.lexsort((rows, cols))
+        self.perm = np.empty(len(order), dtype=np.int64)
+        self.perm[order] = np.arange(len(order))
+        self.A = sp.csc_matrix((np.ones(len(order)), (rows, cols)), shape=(n, n))
+        self.A.sort_indices()
+        assert self.A.nnz == len(self.pattern), "duplicate entries in the Newton-Euler pattern"
+        self._vals = np.zeros(len(self.pattern))
+        # SuperLU refactorisation on the fixed pattern: scipy's splu re-validates and re-casts the
+        # index arrays on every call (~20 us); the same factorisation routine is called directly
+        # with index arrays cast once. Falls back to splu if this scipy lacks the private entry point.
+        self._indices = self.A.indices.astype(np.intc)
+        self._indptr = self.A.indptr.astype(np.intc)
+        self._lu_opts = dict(DiagPivotThresh=1.0, ColPerm="NATURAL", PanelSize=10, Relax=1,
+                             SymmetricMode=True)
+        try:
+            from scipy.sparse.linalg._dsolve import _superlu
+            self._gstrf = _superlu.gstrf
+            self._factor()                     # probe once
+        except Exception:                      # pragma: no cover - depends on scipy internals
+            self._gstrf = None
+        self.b = np.zeros(n)
+        self.n_fixed = len(fixed)
+
+    # ------------------------------------------------------------------
+    def assemble(self, q, known, wrench, motor_forces=(0.0, 0.0)):
+        """Fill A and b. q: dict-free tuple of positions/rates; known: (r4dd, r6dd, alpha5) used where
+        not unknown. Returns the inertial helper so `solve` can recover accelerations."""
+        m = self.model
+        r3, r5 = m.sheave_radius_m, m.r5_m
+        g = m.g
+        r4, r6, r4d, r6d, th4, th5, th6, om4, om5, om6 = q
+        lam4, lam6 = m.cfg.ropes.hoist_mass_per_m_kg_m, m.cfg.ropes.drag_mass_per_m_kg_m
+        m4, m6 = lam4 * r4, lam6 * r6
+        bk = m.cfg.bucket
+        m5, I5 = bk.mass_kg, bk.inertia_kg_m2
+        c4, s4, c5, s5, c6, s6 = math.cos(th4), math.sin(th4), math.cos(th5), math.sin(th5), math.cos(th6), math.sin(th6)
+        u, w = bk.com_local_m
+        rhox, rhoy = u * c5 - w * s5, u * s5 + w * c5          # COM - D, world (m)
+        hx, hy = r5 * c5 - rhox, r5 * s5 - rhoy                 # H - COM (m)
+        fx, fy = m.fairlead_m
+        dx, dy = fx + r6 * c6, fy + r6 * s6                     # drag hitch D
+        px, py = dx + rhox, dy + rhoy                           # link-5 COM
+        r4dd_k, r6dd_k, al5_k = known
+
+        Mh = m.cfg.motors.hoist.equivalent_mass_kg if self.motors else 0.0
+        Md = m.cfg.motors.drag.equivalent_mass_kg if self.motors else 0.0
+        al5 = 0.0 if self.free else al5_k
+        r4dd = 0.0 if self.motors else r4dd_k
+        r6dd = 0.0 if self.motors else r6dd_k
+        # Eq. 6 (derived) at the known part of the accelerations
+        al4, al6 = accelerations(r3, r4, r5, r6, th4, th5, th6, r4d, 0.0, r6d, om4, om5, om6,
+                                 r4dd, 0.0, r6dd, al5)
+        # Eq. 9-type accelerations (material of the rope spans; rigid link 5), module docstring
+        w4 = (2 * r4d - r3 * om4) * om4
+        a4e = r4dd - r3 * al4 - 0.5 * r4 * om4 * om4
+        a4n = w4 + 0.5 * r4 * al4
+        a6e = r6dd - 0.5 * r6 * om6 * om6
+        a6n = 2 * r6d * om6 + 0.5 * r6 * al6
+        aDe, aDn = r6dd - r6 * om6 * om6, 2 * r6d * om6 + r6 * al6
+        w5s = om5 * om5
+        g0 = [-m4 * (a4e * c4 - a4n * s4), -m4 * (a4e * s4 + a4n * c4),
+              -m4 * (w4 * r4 / 2 + al4 * r4 * r4 / 3),
+              -m5 * (aDe * c6 - aDn * s6 - al5 * rhoy - w5s * rhox),
+              -m5 * (aDe * s6 + aDn * c6 + al5 * rhox - w5s * rhoy),
+              (-I5 * al5 if self.free else 0.0),
+              -m6 * (a6e * c6 - a6n * s6), -m6 * (a6e * s6 + a6n * c6),
+              -m6 * (r6d * om6 * r6 + al6 * r6 * r6 / 3)]
+        if self.motors:
+            g0 += [-Mh * (r4dd - r3 * al4), -Md * r6dd]
+        zcols_vals = []
+        zmap = []
+        if self.free or self.motors:
+            # d(row inertial term)/d(alpha4), /d(alpha6): the rows are affine in the accelerations
+            p4 = [-m4 * (-r3 * c4 - 0.5 * r4 * s4), -m4 * (-r3 * s4 + 0.5 * r4 * c4), -m4 * r4 * r4 / 3,
+                  0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            p6 = [0.0, 0.0, 0.0, m5 * r6 * s6, -m5 * r6 * c6, 0.0,
+                  m6 * 0.5 * r6 * s6, -m6 * 0.5 * r6 * c6, -m6 * r6 * r6 / 3]
+            if self.motors:
+                p4 += [Mh * r3, 0.0]
+                p6 += [0.0, 0.0]
+            # J^-1 (Eq. 5 matrix) maps the right-hand side of Eq. 6 to (alpha4, alpha6)
+            j11, j21 = -r3 * c4 - r4 * s4, -r3 * s4 + r4 * c4
+            j12, j22 = r6 * s6, -r6 * c6
+            det = j11 * j22 - j12 * j21
+
+            def sens(vx, vy):
+                return (vx * j22 - j12 * vy) / det, (j11 * vy - j21 * vx) / det
+
+            n = self.n
+            if self.free:     # z = alpha5: Eq. 6 rhs gains r5 n5 alpha5
+                d4, d6 = sens(-r5 * s5, r5 * c5)
+                direct = [0.0, 0.0, 0.0, m5 * rhoy, -m5 * rhox, -I5, 0.0, 0.0, 0.0] + ([0.0, 0.0] if self.motors else [])
+                zcols_vals.append([direct[i] + p4[i] * d4 + p6[i] * d6 for i in range(n)])
+                zmap.append((0, d4, d6))
+            if self.motors:   # z = r4'': rhs gains -e4; z = r6'': rhs gains +e6
+                d4, d6 = sens(-c4, -s4)
+                direct = [-m4 * c4, -m4 * s4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -Mh, 0.0]
+                zcols_vals.append([direct[i] + p4[i] * d4 + p6[i] * d6 for i in range(n)])
+                zmap.append((1, d4, d6))
+                d4, d6 = sens(c6, s6)
+                direct = [0.0, 0.0, 0.0, -m5 * c6, -m5 * s6, 0.0, -m6 * c6, -m6 * s6, 0.0, 0.0, -Md]
+                zcols_vals.append([direct[i] + p4[i] * d4 + p6[i] * d6 for i in range(n)])
+                zmap.append((2, d4, d6))
+        zbase = [al5, r4dd, r6dd]
+        al4_0, al6_0 = al4, al6
+
+        # moment of the load about the link-5 COM
+        ML = wrench.moment_about(px, py)
+        damp = m.cfg.rigging.damping_Nm_s_rad * om5 if self.free else 0.0
+        fixed_vals = [
+            1.0, 1.0, 1.0, 1.0, -r4 * s4, r4 * c4,
+            1.0, -1.0, 1.0, -1.0, rhoy, -rhox, hy, -hx,
+            1.0, -1.0, 1.0, -1.0, r6 * s6, -r6 * c6,
+        ]
+        if not self.free:
+            fixed_vals.append(1.0)
+        if self.motors:
+            fixed_vals += [-c4, -s4, -c6, -s6]
+        vals = self._vals
+        vals[: self.n_fixed] = fixed_vals
+        k0 = self.n_fixed
+        for col in zcols_vals:
+            vals[k0:k0 + self.n] = col
+            k0 += self.n
+        self.A.data[self.perm] = vals
+        b = self.b
+        b[0] = 0.0
+        b[1] = m4 * g
+        b[2] = 0.5 * r4 * m4 * g * c4
+        b[3] = -wrench.fx_N
+        b[4] = m5 * g - wrench.fy_N
+        b[5] = -ML + damp + (I5 * al5_k if not self.free else 0.0)
+        b[6] = 0.0
+        b[7] = m6 * g
+        b[8] = 0.5 * r6 * m6 * g * c6
+        if self.motors:
+            b[9], b[10] = motor_forces
+        for i in range(self.n):
+            b[i] -= g0[i]
+        ctx = dict(zbase=zbase, zmap=zmap, al4_0=al4_0, al6_0=al6_0, q=q,
+                   D=(dx, dy), P5=(px, py), m4=m4, m6=m6, ML=ML)
+        return ctx
+
+    def _factor(self):
+        """LU factors of the current values of A (SuperLU, natural column order)."""
+        if self._gstrf is None:
+            return spla.splu(self.A, permc_spec="NATURAL")
+        return self._gstrf(self.n, self.A.nnz, self.A.data, self._indices, self._indptr,
+                           csc_construct_func=sp.csc_array, ilu=False, options=self._lu_opts)
+
+    def solve(self, q, known, wrench, motor_forces=(0.0, 0.0)):
+        """Assemble and solve; returns (x, accelerations dict, ctx)."""
+        ctx = self.assemble(q, known, wrench, motor_forces)
+        if self.solver == "dense":
+            x = np.linalg.solve(self.A.toarray(), self.b)
+        else:
+            x = self._factor().solve(self.b)
+        z = list(ctx["zbase"])
+        al4, al6 = ctx["al4_0"], ctx["al6_0"]
+        zi = (Q5, R4DD, R6DD)
+        for k, d4, d6 in ctx["zmap"]:
+            v = float(x[zi[k]])
+            z[k] = v
+            al4 += d4 * v
+            al6 += d6 * v
+        acc = {"alpha5": z[0], "r4dd": z[1], "r6dd": z[2], "alpha4": al4, "alpha6": al6}
+        return x, acc, ctx
+
+    def dense_solve(self):
+        """The same system solved densely (for the sparse == dense test)."""
+        return np.linalg.solve(self.A.toarray(), self.b)
+
+
+def boom_statics(model, F34, hoist_tension):
+    """Boom (link 2) held statically: F12 + F32 + P + W = 0 and the moment about the boom foot = 0.
+    The massless frictionless sheave passes the hoist rope: F32 = -F34 + T_h u_lead, u_lead the unit
+    vector from the boom point toward the hoist lead (the rope running back to the drum).
+    The pendant pulls the boom along u_p (pendant point -> anchor). Returns (F12, F32, P, p)."""
+    bx, by = model.boom_point_m
+    lx, ly = model.hoist_lead_m
+    L = math.hypot(lx - bx, ly - by)
+    ux, uy = (lx - bx) / L, (ly - by) / L
+    F32x, F32y = -F34[0] + hoist_tension * ux, -F34[1] + hoist_tension * uy
+    fx0, fy0 = model.boom_foot_m
+    ppx, ppy = model.pendant_point_m
+    ax, ay = model.pendant_anchor_m
+    Lp = math.hypot(ax - ppx, ay - ppy)
+    upx, upy = (ax - ppx) / Lp, (ay - ppy) / Lp
+    cx, cy = model.boom_com_m
+    Wy = -model.boom_weight_N
+    # moment about the boom foot (N m): (B - foot) x F32 + (C - foot) x W + p (Pp - foot) x u_p = 0
+    mom = (bx - fx0) * F32y - (by - fy0) * F32x + (cx - fx0) * Wy
+    lever = (ppx - fx0) * upy - (ppy - fy0) * upx
+    p = -mom / lever
+    Px, Py = p * upx, p * upy
+    F12x, F12y = -(F32x + Px), -(F32y + Py + Wy)
+    return (F12x, F12y), (F32x, F32y), (Px, Py), p
+
+
+def energy(model, q):
+    """Kinetic and potential energy (J) of the material in the two free rope spans and of link 5,
+    and the energy inflow rate (W) carried by rope material entering the spans at T and F:
+        flux = lambda4 r4' (v_T^2/2 + g y_T) + lambda6 r6' (r6'^2/2 + g y_F),  v_T = r4' - r3 omega4.
+    Balance (open system): P_hoist + P_drag + P_hold + P_load = d(KE + PE)/dt - flux."""
+    r4, r6, r4d, r6d, th4, th5, th6, om4, om5, om6 = q
+    r3, r5, g = model.sheave_radius_m, model.r5_m, model.g
+    lam4, lam6 = model.cfg.ropes.hoist_mass_per_m_kg_m, model.cfg.ropes.drag_mass_per_m_kg_m
+    bx, by = model.boom_point_m
+    fx, fy = model.fairlead_m
+    c4, s4, c5, s5, c6, s6 = math.cos(th4), math.sin(th4), math.cos(th5), math.sin(th5), math.cos(th6), math.sin(th6)
+    vT = r4d - r3 * om4
+    ke4 = 0.5 * lam4 * (r4 * vT * vT + om4 * om4 * r4 ** 3 / 3)
+    yT = by + r3 * c4
+    pe4 = lam4 * r4 * g * (yT + 0.5 * r4 * s4)
+    ke6 = 0.5 * lam6 * (r6 * r6d * r6d + om6 * om6 * r6 ** 3 / 3)
+    pe6 = lam6 * r6 * g * (fy + 0.5 * r6 * s6)
+    bk = model.cfg.bucket
+    u, w = bk.com_local_m
+    rhox, rhoy = u * c5 - w * s5, u * s5 + w * c5
+    vDx = r6d * c6 - r6 * om6 * s6
+    vDy = r6d * s6 + r6 * om6 * c6
+    vPx, vPy = vDx - om5 * rhoy, vDy + om5 * rhox
+    ke5 = 0.5 * bk.mass_kg * (vPx * vPx + vPy * vPy) + 0.5 * bk.inertia_kg_m2 * om5 * om5
+    pe5 = bk.mass_kg * g * (fy + r6 * s6 + rhoy)
+    flux = lam4 * r4d * (0.5 * vT * vT + g * yT) + lam6 * r6d * (0.5 * r6d * r6d + g * fy)
+    return ke4 + ke6 + ke5, pe4 + pe6 + pe5, flux

@@ -1,0 +1,155 @@
+"""Benchmark: particle-steps per second of the full contact law on a settled bed.
+
+    python -m taichi_dem.bench [--sizes 15000,60000,250000,1000000] [--precision f64]
+                               [--steps 400] [--settle-steps 1500] [--arch cpu] [--threads N]
+
+The bed matches the LAMMPS comparison (scripts/lammps_compare.py): r = 0.05 m discs on a jittered
+hexagonal lattice in a box 4 x wider than tall, density 2600 kg/m^3, restitution 0.5, friction 0.5,
+tangential history and rotation on, dt = contact time / 30.  Kernel compilation (or loading from
+Taichi's offline cache; ``--cold-cache`` forces a full compile) is timed apart as ``jit_s`` on a
+200-disc warm-up bed; each size's first step (allocation, insertion checks, first neighbour build)
+is ``build_s``.  CPU time / wall time of the process is printed too: on a shared machine it shows
+how much of the 2 cores the run really had.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+RADIUS_M = 0.05
+DENSITY = 2600.0
+K_N = 1e7            # N/m for a 1 m thick disc; overlap under a 10 m bed ~ 1e-3 r
+RESTITUTION = 0.5
+FRICTION = 0.5
+DT_FRACTION = 1.0 / 30.0
+QUENCH = 300        # steps between kinetic-energy quenches while settling
+GAP = 0.001         # lattice gap, fraction of the diameter: the bed closes up within ~1000 steps
+
+
+def bed_box(n: int, radius: float = RADIUS_M, aspect: float = 4.0, gap: float = GAP):
+    """(width, height) [m] of a box holding about n discs on a hex lattice, width ~ aspect x height.
+
+    The width fits a whole number of lattice spacings, so the long rows touch both side walls and
+    the lattice meets the two walls alike (a ragged right edge leaves gaps the bed collapses into).
+    """
+    a = 2.0 * radius * (1.0 + gap)
+    area = n * a * a * math.sqrt(3.0) / 2.0
+    h = math.sqrt(area / aspect)
+    cols = max(2, round(aspect * h / a))
+    return (cols - 1) * a + 2.0 * radius, h
+
+
+def build_bed(td, n: int, seed: int = 0):
+    w, h = bed_box(n)
+    law = td.LinearSpringDashpot(k_n=K_N, restitution=RESTITUTION, friction=FRICTION, k_t_ratio=2.0 / 7.0)
+    x, r = td.fill_region(0.0, 0.0, w, h * 1.02, RADIUS_M, jitter=1.0, gap=GAP, n_max=n, seed=seed)
+    sim = td.Simulation(law=law, gravity=(0.0, -9.81), thickness_m=1.0, dt_fraction=DT_FRACTION,
+                        domain=((-0.5, -0.5), (w + 0.5, 2.0 * h + 1.0)))
+    sim.add_discs(x=x, radius=r, density=DENSITY)
+    sim.add_segment((0.0, 0.0), (w, 0.0))
+    sim.add_segment((0.0, 0.0), (0.0, 2.0 * h))
+    sim.add_segment((w, 0.0), (w, 2.0 * h))
+    return sim
+
+
+def run_size(td, n: int, steps: int, settle_steps: int) -> dict:
+    t0 = time.perf_counter()
+    sim = build_bed(td, n)
+    t1 = time.perf_counter()
+    sim.step(1)                       # allocation, insertion checks, first rebuild (kernels warm)
+    t2 = time.perf_counter()
+    # settle: quench (stop every disc) every QUENCH steps for 3/4 of the settle steps, then run free
+    quench_steps = (3 * settle_steps) // 4
+    for k in range(0, quench_steps, QUENCH):
+        sim.step(min(QUENCH, quench_steps - k))
+        sim.zero_velocities()
+    sim.step(settle_steps - quench_steps)
+    r0 = sim.rebuilds
+    t3 = time.perf_counter()
+    c3 = time.process_time()
+    sim.step(steps)
+    sim.positions()                   # synchronise
+    t4 = time.perf_counter()
+    c4 = time.process_time()
+    ke = sim.kinetic_energy() / sim.n_discs
+    pairs = len(sim.contact_pairs()) if sim.n_discs <= 300_000 else None
+    return dict(n_discs=sim.n_discs, setup_s=t1 - t0, build_s=t2 - t1, settle_s=t3 - t2,
+                steps=steps, run_s=t4 - t3, cpu_s=c4 - c3,
+                particle_steps_per_s=sim.n_discs * steps / (t4 - t3),
+                ns_per_particle_step=1e9 * (t4 - t3) / (sim.n_discs * steps),
+                rebuilds_in_run=sim.rebuilds - r0, dt_s=sim.dt, ke_per_disc_J=ke,
+                contacts_per_disc=None if pairs is None else 2.0 * pairs / sim.n_discs)
+
+
+def warm_up(td) -> float:
+    """Compile (or load from Taichi's offline cache) every kernel a run uses: seconds taken."""
+    t0 = time.perf_counter()
+    sim = build_bed(td, 200)
+    sim.step(1)
+    sim.step(4)
+    sim.kinetic_energy()
+    sim.contact_pairs()
+    return time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m taichi_dem.bench", description=__doc__.split("\n")[0])
+    p.add_argument("--sizes", default="15000,60000,250000,1000000",
+                   help="comma-separated disc counts (default %(default)s)")
+    p.add_argument("--precision", choices=["f64", "f32"], default="f64")
+    p.add_argument("--arch", default="cpu")
+    p.add_argument("--steps", type=int, default=400, help="timed steps per size")
+    p.add_argument("--settle-steps", type=int, default=3000, help="untimed steps before timing")
+    p.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
+    p.add_argument("--profile", action="store_true", help="print Taichi's kernel profiler table")
+    p.add_argument("--json", default=None, help="also write the results to this JSON file")
+    p.add_argument("--cold-cache", action="store_true",
+                   help="compile into an empty offline cache, so jit_s is the full compile time")
+    a = p.parse_args(argv)
+    try:
+        sizes = [int(s) for s in a.sizes.split(",") if s.strip()]
+    except ValueError:
+        p.error(f"--sizes must be comma-separated integers, got {a.sizes!r}")
+    if not sizes or min(sizes) < 10:
+        p.error("--sizes: each size must be >= 10")
+    if a.cold_cache:
+        import os
+        import tempfile
+        os.environ["TI_OFFLINE_CACHE_FILE_PATH"] = tempfile.mkdtemp(prefix="ti_cache_")
+    import taichi_dem as td
+
+    if a.profile:
+        import taichi as ti
+        td.init(a.arch, a.precision, cpu_max_num_threads=a.threads, kernel_profiler=True)
+    else:
+        td.init(a.arch, a.precision, cpu_max_num_threads=a.threads)
+    rows = []
+    jit = warm_up(td)
+    print(f"taichi_dem bench: arch={a.arch} precision={a.precision} steps={a.steps} "
+          f"settle_steps={a.settle_steps}")
+    print(f"JIT (compile{' into an empty cache' if a.cold_cache else ' or offline-cache load'}): {jit:.2f} s")
+    print(f"{'discs':>9} {'Mps/s':>8} {'ns/ps':>7} {'cpu/wall':>8} {'build_s':>7} {'rebuilds':>8} "
+          f"{'contacts/disc':>13}")
+    for n in sizes:
+        r = run_size(td, n, a.steps, a.settle_steps)
+        rows.append(r)
+        cpd = "-" if r["contacts_per_disc"] is None else f"{r['contacts_per_disc']:.2f}"
+        print(f"{r['n_discs']:>9d} {r['particle_steps_per_s'] / 1e6:>8.2f} {r['ns_per_particle_step']:>7.1f} "
+              f"{r['cpu_s'] / r['run_s']:>8.2f} {r['build_s']:>7.2f} {r['rebuilds_in_run']:>8d} {cpd:>13}",
+              flush=True)
+    if a.profile:
+        import taichi as ti
+        ti.profiler.print_kernel_profiler_info()
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(dict(jit_s=jit, cold_cache=a.cold_cache, precision=a.precision, rows=rows), f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,479 @@
+"""Taichi kernels: neighbour rebuild (linked cells -> Verlet lists), the fused force+integrate
+substep, body pose updates and the reductions (wrench, energies).
+
+Every kernel takes ``ti.types.ndarray()`` arguments, so it compiles once per dtype and is reused by
+every Simulation in a process whatever its size.  Layout: see :mod:`taichi_dem.layout`.
+"""
+import taichi as ti
+
+from . import layout as L
+from .contact import linear_law
+
+nd = ti.types.ndarray()
+
+
+@ti.func
+def _i(geo: ti.template(), k):
+    return ti.cast(geo[k], ti.i32)
+
+
+@ti.func
+def _set_flag(iaux: ti.template(), bit, disc, other):
+    ti.atomic_or(iaux[L.FLAG_BITS], bit)
+    iaux[L.FLAG_DISC] = disc
+    iaux[L.FLAG_OTHER] = other
+
+
+@ti.func
+def _closest_on_segment(px, py, ax, ay, bx, by):
+    """Closest point of segment a-b to p; returns (cx, cy, u) with u in [0, 1] along a->b."""
+    ex = bx - ax
+    ey = by - ay
+    l2 = ex * ex + ey * ey
+    u = 0.0
+    if l2 > 0.0:
+        u = ((px - ax) * ex + (py - ay) * ey) / l2
+        u = ti.min(ti.max(u, 0.0), 1.0)
+    return ax + u * ex, ay + u * ey, u
+
+
+@ti.kernel
+def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new: nd,
+            hist_new: nd, geo: nd, iaux: nd, wlist: nd, n: ti.i32) -> ti.i32:
+    """Linked cells (cell >= largest diameter + skin), then each disc's sorted Verlet list of
+    partners within r_i + r_j + skin and segments within r_i + skin, carrying the tangential and
+    rolling history across by matching partner ids."""
+    ncx = _i(geo, L.NCX)
+    ncy = _i(geo, L.NCY)
+    cap = cells.shape[1] - 1
+    maxn = _i(geo, L.MAXN)
+    maxs = _i(geo, L.MAXS)
+    nseg = _i(geo, L.NSEG)
+    os_ = _i(geo, L.OS)
+    xmin = geo[L.XMIN]
+    ymin = geo[L.YMIN]
+    xmax = geo[L.XMAX]
+    ymax = geo[L.YMAX]
+    cell = geo[L.CELL]
+    skin = geo[L.SKIN]
+    iaux[L.FLAG_BITS] = 0
+    for c in range(ncx * ncy):
+        cells[c, 0] = 0
+    for i in range(n):
+        x = state[i, L.SX]
+        y = state[i, L.SY]
+        finite = (x == x) and (y == y) and ti.abs(x) < 1e30 and ti.abs(y) < 1e30
+        if not finite:
+            _set_flag(iaux, L.NONFINITE, i, -1)
+        elif x < xmin or x > xmax or y < ymin or y > ymax:
+            _set_flag(iaux, L.OUTSIDE, i, -1)
+        else:
+            cx = ti.min(ti.cast(ti.floor((x - xmin) / cell), ti.i32), ncx - 1)
+            cy = ti.min(ti.cast(ti.floor((y - ymin) / cell), ti.i32), ncy - 1)
+            c = cy * ncx + cx
+            slot = ti.atomic_add(cells[c, 0], 1)
+            if slot < cap:
+                cells[c, 1 + slot] = i
+            else:
+                ti.atomic_or(iaux[L.FLAG_BITS], L.CELL_OVERFLOW)
+                iaux[L.FLAG_CELL] = c
+                iaux[L.FLAG_DISC] = i
+        props[i, L.PXR] = x
+        props[i, L.PYR] = y
+    for i in range(n):
+        if iaux[L.FLAG_BITS] & L.ERRORS == 0:
+            x = state[i, L.SX]
+            y = state[i, L.SY]
+            ri = props[i, L.PR]
+            cx = ti.min(ti.cast(ti.floor((x - xmin) / cell), ti.i32), ncx - 1)
+            cy = ti.min(ti.cast(ti.floor((y - ymin) / cell), ti.i32), ncy - 1)
+            cnt = 0
+            for dyc in range(-1, 2):
+                for dxc in range(-1, 2):
+                    qx = cx + dxc
+                    qy = cy + dyc
+                    if qx >= 0 and qx < ncx and qy >= 0 and qy < ncy:
+                        c = qy * ncx + qx
+                        m = ti.min(cells[c, 0], cap)
+                        for k in range(m):
+                            j = cells[c, 1 + k]
+                            if j != i:
+                                dx = state[j, L.SX] - x
+                                dy = state[j, L.SY] - y
+                                rc = ri + props[j, L.PR] + skin
+                                if dx * dx + dy * dy < rc * rc:
+                                    if cnt < maxn:
+                                        nbr_new[i, 1 + cnt] = j
+                                    cnt += 1
+            if cnt > maxn:
+                _set_flag(iaux, L.NBR_OVERFLOW, i, cnt)
+                cnt = maxn
+            # insertion sort: a deterministic order makes force sums reproducible
+            for a in range(1, cnt):
+                v = nbr_new[i, 1 + a]
+                b = a - 1
+                while b >= 0 and nbr_new[i, 1 + b] > v:
+                    nbr_new[i, 2 + b] = nbr_new[i, 1 + b]
+                    b -= 1
+                nbr_new[i, 2 + b] = v
+            nbr_new[i, 0] = cnt
+            # carry history: match partner ids in the old list
+            nold = nbr_old[i, 0]
+            for a in range(cnt):
+                j = nbr_new[i, 1 + a]
+                xi = 0.0
+                mr = 0.0
+                for b in range(nold):
+                    if nbr_old[i, 1 + b] == j:
+                        xi = hist_old[i, L.HN_W * b]
+                        mr = hist_old[i, L.HN_W * b + 1]
+                hist_new[i, L.HN_W * a] = xi
+                hist_new[i, L.HN_W * a + 1] = mr
+            # segments near the disc
+            s0 = maxn + 1
+            h0 = L.HN_W * maxn
+            scnt = 0
+            for s in range(nseg):
+                g = os_ + L.SEG_W * s
+                ax = geo[g]
+                ay = geo[g + 1]
+                bx = geo[g + 2]
+                by = geo[g + 3]
+                rc = ri + skin
+                if (x > ti.min(ax, bx) - rc and x < ti.max(ax, bx) + rc and
+                        y > ti.min(ay, by) - rc and y < ti.max(ay, by) + rc):
+                    qx, qy, u = _closest_on_segment(x, y, ax, ay, bx, by)
+                    if (qx - x) ** 2 + (qy - y) ** 2 < rc * rc:
+                        if scnt < maxs:
+                            nbr_new[i, s0 + 1 + scnt] = s
+                        scnt += 1
+            if scnt > maxs:
+                _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
+                scnt = maxs
+            nbr_new[i, s0] = scnt
+            sold = nbr_old[i, s0]
+            for a in range(scnt):
+                s = nbr_new[i, s0 + 1 + a]
+                for q in ti.static(range(L.HS_W)):
+                    hist_new[i, h0 + L.HS_W * a + q] = 0.0
+                for b in range(sold):
+                    if nbr_old[i, s0 + 1 + b] == s:     # history and last force/contact point
+                        for q in ti.static(range(L.HS_W)):
+                            hist_new[i, h0 + L.HS_W * a + q] = hist_old[i, h0 + L.HS_W * b + q]
+    # compact list of discs with segment candidates (serial: deterministic order)
+    wlist[0] = 0
+    ti.loop_config(serialize=True)
+    for i in range(n):
+        if nseg > 0 and nbr_new[i, maxn + 1] > 0:
+            wlist[0] += 1
+            wlist[wlist[0]] = i
+    return iaux[L.FLAG_BITS]
+
+
+@ti.func
+def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: ti.template(),
+             hist: ti.template(), geo: ti.template(), iaux: ti.template(), eacc: ti.template(),
+             tagacc: ti.template(), n, thr2, rolling: ti.template(), energy: ti.template()):
+    """One semi-implicit (symplectic) Euler step: forces at ``src`` state, v += a dt, x += v dt into
+    ``dst`` (ping-pong buffers, so every disc computes its own forces without atomics).
+
+    ``tagacc`` (n_tags, 3), a host numpy array, receives per segment tag the force of the discs on
+    it and its moment about the domain centre (fx N, fy N, m N m): only discs touching a segment
+    add to it, so the atomics are few."""
+    mx = 0.5 * (geo[L.XMIN] + geo[L.XMAX])
+    my = 0.5 * (geo[L.YMIN] + geo[L.YMAX])
+    # in a batch, a substep runs only if no earlier one asked for a rebuild (snapshot in FLAG_GO)
+    iaux[L.FLAG_GO] = 0
+    if iaux[L.FLAG_BITS] == 0:
+        iaux[L.FLAG_GO] = 1
+        iaux[L.FLAG_DONE] += 1
+        for t in range(tagacc.shape[0]):
+            tagacc[t, 0] = 0.0
+            tagacc[t, 1] = 0.0
+            tagacc[t, 2] = 0.0
+    dt = geo[L.DT]
+    gx = geo[L.GX]
+    gy = geo[L.GY]
+    maxn = _i(geo, L.MAXN)
+    ob = _i(geo, L.OB)
+    os_ = _i(geo, L.OS)
+    ovl = geo[L.OVL]
+    k_n = geo[L.K_N]
+    zeta = geo[L.ZETA]
+    k_t = geo[L.K_T]
+    mu = geo[L.MU]
+    mu_r = geo[L.MU_R]
+    coh = geo[L.COH]
+    clip = _i(geo, L.CLIP)
+    wk_n = geo[L.WALL + L.K_N]
+    wzeta = geo[L.WALL + L.ZETA]
+    wk_t = geo[L.WALL + L.K_T]
+    wmu = geo[L.WALL + L.MU]
+    wmu_r = geo[L.WALL + L.MU_R]
+    wcoh = geo[L.WALL + L.COH]
+    wclip = _i(geo, L.WALL + L.CLIP)
+    for i in range(n):
+        if iaux[L.FLAG_GO] != 0:
+            xi_ = src[i, L.SX]
+            yi = src[i, L.SY]
+            vxi = src[i, L.SVX]
+            vyi = src[i, L.SVY]
+            wi = src[i, L.SW]
+            ri = props[i, L.PR]
+            mi = props[i, L.PM]
+            fx = 0.0
+            fy = 0.0
+            tq = 0.0
+            fsum = 0.0
+            ed = 0.0
+            nn = nbr[i, 0]
+            for k in range(nn):
+                j = nbr[i, 1 + k]
+                dx = src[j, L.SX] - xi_
+                dy = src[j, L.SY] - yi
+                rj = props[j, L.PR]
+                rs = ri + rj
+                d2 = dx * dx + dy * dy
+                if d2 < rs * rs:
+                    d = ti.sqrt(d2)
+                    nx = dx / d
+                    ny = dy / d
+                    delta = rs - d
+                    if delta > ovl * ti.min(ri, rj):
+                        _set_flag(iaux, L.OVERLAP, i, j)
+                    wj = src[j, L.SW]
+                    rvx = vxi - src[j, L.SVX]
+                    rvy = vyi - src[j, L.SVY]
+                    vn = rvx * nx + rvy * ny
+                    vt = -rvx * ny + rvy * nx + wi * ri + wj * rj
+                    mj = props[j, L.PM]
+                    fn, ft, xin, mr, mrn, p = linear_law(
+                        delta, vn, vt, wi - wj, hist[i, L.HN_W * k], hist[i, L.HN_W * k + 1],
+                        mi * mj / (mi + mj), ri * rj / rs, dt, k_n, zeta, k_t, mu, mu_r, coh, clip,
+                        rolling)
+                    hist[i, L.HN_W * k] = xin
+                    if ti.static(rolling):
+                        hist[i, L.HN_W * k + 1] = mrn
+                    fx += -fn * nx - ft * ny
+                    fy += -fn * ny + ft * nx
+                    tq += ri * ft + mr
+                    fsum += ti.sqrt(fn * fn + ft * ft)
+                    if ti.static(energy):
+                        ed += 0.5 * p * dt
+                else:
+                    hist[i, L.HN_W * k] = 0.0
+                    if ti.static(rolling):
+                        hist[i, L.HN_W * k + 1] = 0.0
+            s0 = maxn + 1
+            h0 = L.HN_W * maxn
+            ns = nbr[i, s0]
+            for k in range(ns):
+                s = nbr[i, s0 + 1 + k]
+                g = os_ + L.SEG_W * s
+                cx, cy, u = _closest_on_segment(xi_, yi, geo[g], geo[g + 1], geo[g + 2], geo[g + 3])
+                q = 8 + L.SEGI_W * s
+                owned = not ((u <= 0.0 and iaux[q + 2] == 0) or (u >= 1.0 and iaux[q + 3] == 0))
+                dx = cx - xi_
+                dy = cy - yi
+                d2 = dx * dx + dy * dy
+                hk = h0 + L.HS_W * k
+                if owned and d2 < ri * ri:
+                    d = ti.sqrt(d2)
+                    nx = 1.0
+                    ny = 0.0
+                    if d > 0.0:
+                        nx = dx / d
+                        ny = dy / d
+                    delta = ri - d
+                    if delta > ovl * ri:
+                        _set_flag(iaux, L.OVERLAP, i, -1 - s)
+                    b = iaux[q]
+                    gb = ob + L.BODY_W * b
+                    wb = geo[gb + 4]
+                    vbx = geo[gb + 2] - wb * (cy - geo[gb + 1])    # v_body + omega x (c - X), m/s
+                    vby = geo[gb + 3] + wb * (cx - geo[gb])
+                    rvx = vxi - vbx
+                    rvy = vyi - vby
+                    vn = rvx * nx + rvy * ny
+                    vt = -rvx * ny + rvy * nx + wi * ri
+                    fn, ft, xin, mr, mrn, p = linear_law(
+                        delta, vn, vt, wi - wb, hist[i, hk], hist[i, hk + 1], mi, ri, dt,
+                        wk_n, wzeta, wk_t, wmu, wmu_r, wcoh, wclip, rolling)
+                    hist[i, hk] = xin
+                    if ti.static(rolling):
+                        hist[i, hk + 1] = mrn
+                    cfx = -fn * nx - ft * ny
+                    cfy = -fn * ny + ft * nx
+                    fx += cfx
+                    fy += cfy
+                    tq += ri * ft + mr
+                    fsum += ti.sqrt(fn * fn + ft * ft)
+                    hist[i, hk + 2] = -cfx          # force on the segment, N
+                    hist[i, hk + 3] = -cfy
+                    hist[i, hk + 4] = cx            # contact point, m
+                    hist[i, hk + 5] = cy
+                    tag = iaux[q + 1]
+                    ti.atomic_add(tagacc[tag, 0], -cfx)
+                    ti.atomic_add(tagacc[tag, 1], -cfy)
+                    # moment about the domain centre X: (c - X) x F_on_segment, N m
+                    ti.atomic_add(tagacc[tag, 2], -(cx - mx) * cfy + (cy - my) * cfx)
+                    if ti.static(energy):
+                        ed += p * dt
+                        ti.atomic_add(eacc[n + b], (cfx * vbx + cfy * vby) * dt)   # work by body, J
+                else:
+                    hist[i, hk] = 0.0
+                    hist[i, hk + 1] = 0.0
+                    hist[i, hk + 2] = 0.0
+                    hist[i, hk + 3] = 0.0
+            # semi-implicit Euler: v(t+dt) = v + a(t) dt, x(t+dt) = x + v(t+dt) dt
+            vx = vxi + (fx * props[i, L.PIM] + gx) * dt
+            vy = vyi + (fy * props[i, L.PIM] + gy) * dt
+            w = wi + tq * props[i, L.PII] * dt
+            x = xi_ + vx * dt
+            y = yi + vy * dt
+            dst[i, L.SX] = x
+            dst[i, L.SY] = y
+            dst[i, L.SVX] = vx
+            dst[i, L.SVY] = vy
+            dst[i, L.SW] = w
+            dst[i, L.SF] = fsum
+            ddx = x - props[i, L.PXR]
+            ddy = y - props[i, L.PYR]
+            if not (ddx * ddx + ddy * ddy <= thr2):     # also true for NaN
+                ti.atomic_or(iaux[L.FLAG_BITS], L.REBUILD)
+            if ti.static(energy):
+                eacc[i] += ed
+
+
+
+
+@ti.kernel
+def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, geo: nd, iaux: nd, eacc: nd,
+            tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
+    """One substep (see :func:`_substep`); returns flags | (substeps done << 16)."""
+    iaux[L.FLAG_DONE] = 0
+    _substep(src, dst, props, nbr, hist, geo, iaux, eacc, tagacc, n, thr2, rolling, energy)
+    return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
+
+
+@ti.kernel
+def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, geo: nd, iaux: nd, eacc: nd,
+             tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
+    """Four substeps a->b->a->b->a in one launch (saves the Python and argument cost of three
+    launches); stops early when one asks for a rebuild.  iaux[FLAG_DONE] counts those run."""
+    iaux[L.FLAG_DONE] = 0
+    for k in ti.static(range(4)):
+        if ti.static(k % 2 == 0):
+            _substep(a, b, props, nbr, hist, geo, iaux, eacc, tagacc, n, thr2, rolling, energy)
+        else:
+            _substep(b, a, props, nbr, hist, geo, iaux, eacc, tagacc, n, thr2, rolling, energy)
+    return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
+
+
+@ti.kernel
+def set_pose(geo: nd, b: ti.i32, s0: ti.i32, s1: ti.i32, x: ti.f64, y: ti.f64, c: ti.f64,
+             s: ti.f64, vx: ti.f64, vy: ti.f64, w: ti.f64):
+    """Body b's pose: world = R(angle) local + (x, y); c, s = cos, sin of the angle."""
+    gb = _i(geo, L.OB) + L.BODY_W * b
+    geo[gb] = x
+    geo[gb + 1] = y
+    geo[gb + 2] = vx
+    geo[gb + 3] = vy
+    geo[gb + 4] = w
+    os_ = _i(geo, L.OS)
+    ti.loop_config(serialize=True)
+    for k in range(s0, s1):
+        g = os_ + L.SEG_W * k
+        for e in ti.static(range(2)):
+            lx = geo[g + 4 + 2 * e]
+            ly = geo[g + 5 + 2 * e]
+            geo[g + 2 * e] = c * lx - s * ly + x
+            geo[g + 1 + 2 * e] = s * lx + c * ly + y
+
+
+@ti.kernel
+def wrench(nbr: nd, hist: nd, geo: nd, iaux: nd, wlist: nd, out: nd, ax: ti.f64, ay: ti.f64):
+    """out[tag] = (fx, fy, moment about (ax, ay)) of the discs on every segment tag [N, N m]."""
+    maxn = _i(geo, L.MAXN)
+    h0 = L.HN_W * maxn
+    ti.loop_config(serialize=True)
+    for t in range(out.shape[0]):
+        out[t, 0] = 0.0
+        out[t, 1] = 0.0
+        out[t, 2] = 0.0
+    ti.loop_config(serialize=True)
+    for a in range(wlist[0]):
+        i = wlist[1 + a]
+        for k in range(nbr[i, maxn + 1]):
+            s = nbr[i, maxn + 2 + k]
+            tag = iaux[8 + L.SEGI_W * s + 1]
+            hk = h0 + L.HS_W * k
+            fx = hist[i, hk + 2]
+            fy = hist[i, hk + 3]
+            out[tag, 0] += fx
+            out[tag, 1] += fy
+            out[tag, 2] += (hist[i, hk + 4] - ax) * fy - (hist[i, hk + 5] - ay) * fx
+
+
+@ti.kernel
+def energies(state: nd, props: nd, nbr: nd, hist: nd, geo: nd, eacc: nd, out: nd, n: ti.i32):
+    """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J."""
+    maxn = _i(geo, L.MAXN)
+    os_ = _i(geo, L.OS)
+    gx = geo[L.GX]
+    gy = geo[L.GY]
+    for q in range(4):
+        out[q] = 0.0
+    for i in range(n):
+        m = props[i, L.PM]
+        ri = props[i, L.PR]
+        v2 = state[i, L.SVX] ** 2 + state[i, L.SVY] ** 2
+        w = state[i, L.SW]
+        ek = 0.5 * m * v2 + 0.5 * (0.5 * m * ri * ri) * w * w        # I = m r^2 / 2
+        ep = -m * (gx * state[i, L.SX] + gy * state[i, L.SY])
+        el = 0.0
+        for k in range(nbr[i, 0]):
+            j = nbr[i, 1 + k]
+            dx = state[j, L.SX] - state[i, L.SX]
+            dy = state[j, L.SY] - state[i, L.SY]
+            rs = ri + props[j, L.PR]
+            d2 = dx * dx + dy * dy
+            if d2 < rs * rs:
+                delta = rs - ti.sqrt(d2)
+                xi = hist[i, L.HN_W * k]
+                # half of 1/2 k delta^2 + 1/2 k_t xi^2: the pair is seen from both discs
+                el += 0.25 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)
+        h0 = L.HN_W * maxn
+        for k in range(nbr[i, maxn + 1]):
+            s = nbr[i, maxn + 2 + k]
+            g = os_ + L.SEG_W * s
+            cx, cy, u = _closest_on_segment(state[i, L.SX], state[i, L.SY], geo[g], geo[g + 1],
+                                            geo[g + 2], geo[g + 3])
+            d2 = (cx - state[i, L.SX]) ** 2 + (cy - state[i, L.SY]) ** 2
+            fx = hist[i, h0 + L.HS_W * k + 2]
+            fy = hist[i, h0 + L.HS_W * k + 3]
+            if d2 < ri * ri and (fx != 0.0 or fy != 0.0):
+                delta = ri - ti.sqrt(d2)
+                xi = hist[i, h0 + L.HS_W * k]
+                el += 0.5 * (geo[L.WALL + L.K_N] * delta * delta + geo[L.WALL + L.K_T] * xi * xi)
+        out[0] += ek
+        out[1] += ep
+        out[2] += el
+        out[3] += eacc[i]
+
+
+@ti.kernel
+def copy_rows(a: nd, b: nd, n: ti.i32):
+    """b[:n] = a[:n] (same shapes)."""
+    for i in range(n):
+        for q in range(a.shape[1]):
+            b[i, q] = a[i, q]
+
+
+@ti.kernel
+def zero_velocities(state: nd, n: ti.i32):
+    """v = 0, omega = 0 for every disc (kinetic-energy quench while preparing a bed)."""
+    for i in range(n):
+        state[i, L.SVX] = 0.0
+        state[i, L.SVY] = 0.0
+        state[i, L.SW] = 0.0

@@ -1,0 +1,149 @@
+"""End to end through the CLI on configs/smoke.yaml: every column and file, no NaN; the bed is
+cached and reused; a killed run resumed from its checkpoint ends as the uninterrupted run."""
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from coupling import exchange
+from coupling.recorder import COUPLING_COLUMNS
+from coupling.run import main
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+SMOKE = str(CONFIGS / "smoke.yaml")
+ISSUE_COLUMNS = ["cutting_fx_N", "cutting_fy_N", "bucket_fx_N", "bucket_fy_N", "bucket_moment_Nm",
+                 "payload_kg", "fill_m3"]
+SUMMARY_KEYS = ["status", "n_discs", "disc_radius_m", "dt_s", "substeps", "simulated_time_s",
+                "wall_time_s", "jit_compile_s", "dem_ms_per_substep", "coupled_ms_per_substep",
+                "coupling_overhead_fraction", "particle_steps_per_s", "final_payload_kg",
+                "fill_factor", "fill_time_s", "hoist_energy_J", "drag_energy_J",
+                "specific_energy_kWh_per_bcm", "mean_cutting_resistance_N",
+                "peak_cutting_resistance_N", "peaks"]
+
+
+def _read_csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    a = np.array(body, dtype=float)
+    return header, a
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("beds")
+
+
+def _argv(out, cache, *extra):
+    return [SMOKE, "--out", str(out), "--quiet", "--set", f"bed.cache_dir={cache}", *extra]
+
+
+@pytest.fixture(scope="module")
+def smoke_run(taichi_runtime, tmp_path_factory, cache):
+    out = tmp_path_factory.mktemp("smoke") / "run"
+    assert main(_argv(out, cache)) == 0
+    return out
+
+
+def test_smoke_run_writes_every_column_and_file(smoke_run):
+    import mechanism as mech
+
+    out = smoke_run
+    header, a = _read_csv(out / "timeseries.csv")
+    for col in list(mech.COLUMNS) + ISSUE_COLUMNS + list(COUPLING_COLUMNS):
+        assert col in header, col
+    assert a.shape[0] >= 20 and np.all(np.isfinite(a))
+    t = a[:, header.index("t_s")]
+    assert np.all(np.diff(t) > 0)
+    s = json.loads((out / "summary.json").read_text())
+    for k in SUMMARY_KEYS:
+        assert k in s, k
+    assert s["status"] == "ok"
+    assert 100 <= s["n_discs"] <= 1000
+    assert s["substeps"] * s["dt_s"] == pytest.approx(s["simulated_time_s"], rel=1e-9)
+    assert s["simulated_time_s"] >= 0.3 - 1e-9
+    for col in ("hoist_tension_N", "drag_tension_N", "cutting_fx_N", "bucket_moment_Nm"):
+        assert col in s["peaks"] and math.isfinite(s["peaks"][col]["value"])
+    # the peak is the recorded extreme, at its recorded time
+    col = header.index("drag_tension_N")
+    i = int(np.argmax(np.abs(a[:, col])))
+    assert s["peaks"]["drag_tension_N"] == {"value": a[i, col], "t_s": t[i]}
+    resolved = yaml.safe_load((out / "config.resolved.yaml").read_text())
+    assert resolved["run"]["duration_s"] == 0.3 and resolved["bed"]["cache_dir"]
+    with np.load(out / "bed_initial.npz") as z:
+        assert z["x_m"].shape == (s["n_discs"], 2) and z["radius_m"].shape == (s["n_discs"],)
+        assert z["bucket_vertices_m"].ndim == 2 and z["bucket_vertices_m"].shape[1] == 2
+    vtk = pytest.importorskip("coupling.vtk_out")
+    assert vtk and len(list((out / "vtk").glob("discs_*"))) == 3     # every 0.1 s of 0.3 s
+    assert not (out / "checkpoint").exists() or (out / "checkpoint" / "latest").is_file()
+
+
+def test_smoke_run_physics_is_sane(smoke_run):
+    """The teeth reach the bed: zero force before contact, then a cutting resistance; the
+    wrench the mechanism received is the one recorded (load_fx_N = bucket_fx_N)."""
+    header, a = _read_csv(smoke_run / "timeseries.csv")
+    col = {c: a[:, i] for i, c in enumerate(header)}
+    assert col["cutting_resistance_N"][0] == 0.0
+    assert col["cutting_resistance_N"].max() > 1e3
+    assert np.allclose(col["load_fx_N"], col["bucket_fx_N"]) and np.allclose(col["load_fy_N"], col["bucket_fy_N"])
+    assert np.allclose(col["fill_m3"] * json.loads((smoke_run / "summary.json").read_text())
+                       ["bed_bulk_density_kg_m3"], col["payload_kg"])
+
+
+def test_bed_is_cached_and_reused(smoke_run, cache, tmp_path):
+    s1 = json.loads((smoke_run / "summary.json").read_text())
+    out = tmp_path / "again"
+    assert main(_argv(out, cache, "--set", "run.duration_s=0.02")) == 0
+    s2 = json.loads((out / "summary.json").read_text())
+    assert s2["bed_generated"] is False and s2["n_discs"] == s1["n_discs"]
+    with np.load(smoke_run / "bed_initial.npz") as a, np.load(out / "bed_initial.npz") as b:
+        assert np.array_equal(a["x_m"], b["x_m"])
+    # a different bed parameter is a different bed
+    out3 = tmp_path / "other"
+    assert main(_argv(out3, cache, "--set", "run.duration_s=0.02", "--set", "bed.radius_spread=0.05")) == 0
+    assert json.loads((out3 / "summary.json").read_text())["bed_generated"] is True
+
+
+def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypatch):
+    out = tmp_path / "killed"
+    real_advance = exchange.CoupledLoop.advance
+
+    def dying_advance(self, n):
+        if self.c.t_s > 0.17:                     # after the checkpoint at 0.1 s, before the next
+            raise KeyboardInterrupt
+        real_advance(self, n)
+
+    monkeypatch.setattr(exchange.CoupledLoop, "advance", dying_advance)
+    with pytest.raises(KeyboardInterrupt):
+        main(_argv(out, cache))
+    monkeypatch.setattr(exchange.CoupledLoop, "advance", real_advance)
+    # the dead run left a complete CSV (up to its checkpoint) and no summary
+    assert not (out / "summary.json").exists()
+    header, part = _read_csv(out / "timeseries.csv")
+    assert 5 <= part.shape[0] < 20 and np.all(np.isfinite(part))
+
+    assert main(_argv(out, cache, "--resume")) == 0
+    h_full, full = _read_csv(smoke_run / "timeseries.csv")
+    h_res, res = _read_csv(out / "timeseries.csv")
+    assert h_full == h_res and full.shape == res.shape
+    np.testing.assert_allclose(res, full, rtol=1e-9, atol=1e-6)
+    assert np.array_equal(res[:, h_res.index("payload_discs")], full[:, h_full.index("payload_discs")])
+    s_full = json.loads((smoke_run / "summary.json").read_text())
+    s_res = json.loads((out / "summary.json").read_text())
+    for k in ("substeps", "simulated_time_s", "final_payload_kg", "peak_cutting_resistance_N",
+              "drag_energy_J", "hoist_energy_J"):
+        assert s_res[k] == pytest.approx(s_full[k], rel=1e-9, abs=1e-9), k
+
+
+def test_a_bed_touching_the_bucket_fails_cleanly(taichi_runtime, cache, tmp_path):
+    """A bed placed into the bucket is refused before the first step: exit 1, a summary with
+    status "failed" naming the key, no time series."""
+    out = tmp_path / "touching"
+    assert main(_argv(out, cache, "--set", "bed.surface_gap_m=-0.5", "--set", "run.duration_s=0.02")) == 1
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "failed" and "bed.surface_gap_m" in s["error"]
+    assert not (out / "timeseries.csv").exists()

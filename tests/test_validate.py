@@ -1,0 +1,169 @@
+"""The validation report: the comparison rules, the registry, and `python -m coupling.validate --quick`
+end to end (every case reported; a case whose reference is removed fails the run)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from coupling.validation.report import (ERROR, FAIL, MISSING, PASS, Measured, Reference, evaluate,
+                                        load_references, markdown)
+
+REFS = Path(__file__).resolve().parents[1] / "configs" / "validation" / "references.yaml"
+
+
+def ref(**kw):
+    d = dict(source="test source", compare="value", rel_tol=0.1)
+    d.update(kw)
+    return Reference.from_dict("x.case", d)
+
+
+# ------------------------------------------------------------------ comparison rules
+def test_value_compare_relative_and_absolute():
+    assert evaluate("x", "t", "f", Measured(1.09, reference_value=1.0), ref()).status == PASS
+    r = evaluate("x", "t", "f", Measured(1.11, reference_value=1.0), ref())
+    assert r.status == FAIL
+    assert r.abs_diff == pytest.approx(0.11) and r.rel_diff == pytest.approx(0.11)
+    # abs_tol alone, and a fixed value from the file when the case computes none
+    assert evaluate("x", "t", "f", Measured(0.004), ref(rel_tol=None, abs_tol=0.005, value=0.0)).status == PASS
+    assert evaluate("x", "t", "f", Measured(0.006), ref(rel_tol=None, abs_tol=0.005, value=0.0)).status == FAIL
+
+
+def test_range_bounds_and_factor():
+    rr = ref(compare="range", range=[0.8, 0.9], rel_tol=None)
+    assert evaluate("x", "t", "f", Measured(0.85), rr).status == PASS
+    out = evaluate("x", "t", "f", Measured(0.95), rr)
+    assert out.status == FAIL and out.abs_diff == pytest.approx(0.05)
+    assert evaluate("x", "t", "f", Measured(0.95), ref(compare="range", range=[0.8, 0.9], margin=0.06)).status == PASS
+    up = ref(compare="upper_bound", value=1e-6, rel_tol=None)
+    assert evaluate("x", "t", "f", Measured(4e-8), up).status == PASS
+    assert evaluate("x", "t", "f", Measured(2e-6), up).status == FAIL
+    lo = ref(compare="lower_bound", rel_tol=None)
+    assert evaluate("x", "t", "f", Measured(3.0, reference_value=2.0), lo).status == PASS
+    assert evaluate("x", "t", "f", Measured(1.0, reference_value=2.0), lo).status == FAIL
+    fac = ref(compare="factor", value=-1e-3, factor=3.0, rel_tol=None)
+    assert evaluate("x", "t", "f", Measured(-2.9e-3), fac).status == PASS
+    assert evaluate("x", "t", "f", Measured(-3.1e-3), fac).status == FAIL
+    assert evaluate("x", "t", "f", Measured(1e-3), fac).status == FAIL          # wrong sign
+
+
+def test_missing_reference_or_value_never_passes():
+    assert evaluate("x", "t", "f", Measured(1.0, reference_value=1.0), None).status == MISSING
+    # no value in the file and none computed: the reference cannot be formed
+    assert evaluate("x", "t", "f", Measured(1.0), ref()).status == MISSING
+    assert evaluate("x", "t", "f", Measured(None, reference_value=1.0), ref()).status == FAIL
+    assert evaluate("x", "t", "f", Measured(float("nan"), reference_value=1.0), ref()).status == FAIL
+
+
+@pytest.mark.parametrize("bad, key", [
+    (dict(source=""), "source"),
+    (dict(compare="roughly"), "compare"),
+    (dict(rel_tol=-1), "rel_tol"),
+    (dict(compare="range", rel_tol=None), "range"),
+    (dict(compare="value", rel_tol=None), "rel_tol or abs_tol"),
+    (dict(tolerance=0.1), "unknown key"),
+])
+def test_bad_reference_entries_name_the_key(bad, key):
+    with pytest.raises(ValueError, match=key):
+        ref(**bad)
+
+
+def test_references_file_covers_every_case_and_nothing_else():
+    from coupling.validation import all_case_ids
+
+    refs = load_references(REFS)
+    ids = all_case_ids()
+    assert len(ids) == len(set(ids))
+    assert sorted(refs) == sorted(ids)
+    assert all(r.source for r in refs.values())
+
+
+def test_a_raising_group_is_reported_as_error_and_the_run_goes_on(tmp_path):
+    from coupling.validation.runner import CaseGroup, Context, run_cases
+
+    def boom(ctx):
+        raise ValueError("broken on purpose")
+
+    def fine(ctx):
+        return {"b.ok": Measured(2.0, reference_value=2.0), "b.nan": Measured(float("nan"), reference_value=1.0)}
+
+    groups = [CaseGroup("a", "boom", (("a.x", "raises"),), boom),
+              CaseGroup("b", "fine", (("b.ok", "ok"), ("b.nan", "nan"), ("b.absent", "absent")), fine)]
+    refs = {k: Reference.from_dict(k, dict(source="s", compare="value", rel_tol=0.01))
+            for k in ("a.x", "b.ok", "b.nan", "b.absent")}
+    ctx = Context(quick=True, fig_dir=tmp_path, work_dir=tmp_path, log=lambda s: None)
+    res = {r.id: r for r in run_cases(ctx, refs, groups=groups)}
+    assert res["a.x"].status == ERROR and "broken on purpose" in res["a.x"].message
+    assert res["b.ok"].status == PASS
+    assert res["b.nan"].status == FAIL
+    assert res["b.absent"].status == ERROR
+    text = markdown(list(res.values()), {"mode": "test"}, tmp_path, tmp_path)
+    for cid in res:
+        assert f"### {cid}" in text
+    assert "**1 of 4 cases pass**" in text
+
+
+def test_area_fraction_of_a_hexagonal_lattice():
+    from coupling.validation.dem import area_fraction, hex_fill
+
+    pos, rad = hex_fill(0.0, 1.0, 0.0, 1.0, 0.01, 0.0, seed=0)
+    # hex_fill spaces equal discs at 2 r x 1.02 before jitter (jitter keeps every disc inside its cell)
+    expected = math.pi / (2.0 * math.sqrt(3.0)) / 1.02 ** 2
+    assert area_fraction(pos, rad, (0.1, 0.9, 0.1, 0.9), n_side=300) == pytest.approx(expected, rel=5e-3)
+
+
+# ------------------------------------------------------------------ the command, end to end
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory, taichi_runtime):
+    """One `--quick` run with the reference of one case removed from a copy of the references."""
+    from coupling.validate import main
+
+    tmp = tmp_path_factory.mktemp("validate")
+    raw = yaml.safe_load(REFS.read_text())
+    removed = "contact.bed_wall_force"
+    del raw[removed]
+    refs = tmp / "references.yaml"
+    refs.write_text(yaml.safe_dump(raw, sort_keys=False))
+    out = tmp / "out"
+    rc = main(["--quick", "--out", str(out), "--references", str(refs)])
+    return dict(rc=rc, out=out, removed=removed,
+                results=json.loads((out / "validation" / "results.json").read_text()))
+
+
+def test_quick_run_reports_every_case(quick_run):
+    from coupling.validation import all_case_ids
+
+    cases = {c["id"]: c for c in quick_run["results"]["cases"]}
+    assert sorted(cases) == sorted(all_case_ids())
+    text = (quick_run["out"] / "VALIDATION.md").read_text()
+    for cid, c in cases.items():
+        assert f"### {cid}" in text
+        assert c["status"] in (PASS, FAIL, ERROR, MISSING)
+        if c["status"] != ERROR and cid != quick_run["removed"]:
+            assert c["source"] and c["tolerance"], cid
+        if c["status"] == ERROR:
+            assert c["message"], cid
+    for c in cases.values():
+        for f in c["figures"]:
+            assert Path(f).is_file() and Path(f).stat().st_size > 0
+
+
+def test_quick_run_fails_when_a_reference_is_removed(quick_run):
+    cases = {c["id"]: c for c in quick_run["results"]["cases"]}
+    removed = cases[quick_run["removed"]]
+    assert removed["status"] == MISSING
+    assert quick_run["rc"] == 1
+
+
+def test_quick_run_physics_cases_that_must_hold_at_any_size(quick_run):
+    """Closed-form contact cases pass even at quick sizes (their sizes do not change)."""
+    cases = {c["id"]: c for c in quick_run["results"]["cases"]}
+    for cid in ("contact.restitution_unclipped", "contact.duration_unclipped", "contact.restitution_clipped",
+                "contact.duration_clipped", "contact.incline_rolling", "contact.incline_sliding",
+                "paper.closure_error", "cutting.energy_balance"):
+        assert cases[cid]["status"] == PASS, (cid, cases[cid]["measured"], cases[cid]["reference"],
+                                              cases[cid]["message"])
+    # the removed case still ran and measured the wall force against the weight
+    assert np.isfinite(cases["contact.bed_wall_force"]["measured"])
