@@ -15,7 +15,7 @@ drive:
   drag_speed_m_s: 0.8
   hoist_speed_m_s: 0.4
 bucket:
-  angle_offset_deg: 10.0
+  angle_offset_deg: 15.0           # lip pitched down: the heel clears the cut while the path sinks
 bed:
   disc_radius_m: 0.04
   radius_spread: 0.1
@@ -23,7 +23,7 @@ bed:
   length_m: 30.0
   depth_m: 2.5
   behind_teeth_m: 5.6
-  surface_gap_m: 0.03
+  surface_gap_m: 0.06
   headroom_m: 8.0
 dem:
   k_n_N_m: 5.0e7

@@ -11,14 +11,14 @@ mechanism:
     prescribed.alpha5_rad_s2: 0.0  # hold the rigging attitude (Table 1's 0.05 rad/s^2 spins it)
 drive:
   drag_speed_m_s: 1.0              # haul-in, m/s
-  hoist_speed_m_s: 0.6             # pay-out, m/s: the bucket sinks ~0.3 m/s into the bed
+  hoist_speed_m_s: 0.9             # pay-out, m/s: the tooth tip sinks ~0.6 m/s, into the bed within ~0.15 s
 bed:
   disc_radius_m: 0.08
   radius_spread: 0.1
   length_m: 7.0
   depth_m: 1.0
   behind_teeth_m: 5.6
-  surface_gap_m: 0.02
+  surface_gap_m: 0.0
   headroom_m: 5.0
   settle_max_s: 2.0
   cache_dir: .cache/beds

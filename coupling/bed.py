@@ -7,10 +7,10 @@ behind the initial tooth tip (under the bucket) and the rest of ``bed.length_m``
 toward the machine.  It is held by a floor and two end walls (static segments).
 
 Generation: discs on a hexagonal lattice with spacing 2 r_max, jittered by ``bed.jitter`` r, radii
-uniform in r (1 +- spread), then settled under gravity until the rms disc speed
-falls below ``bed.settle_rms_speed_m_s`` (after at least ``bed.settle_min_s``).  The settled state is written with ``sim.save`` (which
-carries the tangential contact history) plus an ``.npz`` and ``meta.json`` of what the run needs
-(surface height, bulk density).
+uniform in r (1 +- spread), then settled under gravity until the rms disc speed falls below
+``bed.settle_rms_speed_m_s`` (after at least ``bed.settle_min_s``).  The settled state is written
+with ``sim.save`` (which carries the tangential contact history) plus an ``.npz`` and
+``meta.json`` of what the run needs (surface height, bulk density).
 """
 from __future__ import annotations
 
@@ -30,9 +30,9 @@ log = logging.getLogger("coupling.bed")
 
 BED_FORMAT = 2          # bump when the generator changes, so old caches are not reused
 # Settled depth / filled depth of this generator's lattice (radius spread 0-0.2), measured on
-# generated beds (0.84 at r = 0.08 m, 7 rows; see docs/COUPLING.md); used only to aim the
+# generated beds (0.84 at r = 0.08 m and 7 rows, 0.88 at r = 0.03 m and 60 rows); used only to aim the
 # settled surface at the requested height, the real surface is measured and reported.
-SETTLED_OVER_FILLED = 0.86
+SETTLED_OVER_FILLED = 0.87
 
 
 @dataclass(frozen=True)

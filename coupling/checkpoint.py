@@ -4,8 +4,8 @@ A checkpoint is a folder ``checkpoint/ckpt-<substep>/`` holding
 
 - ``dem.sim``: the DEM (``sim.save``: discs, bucket body pose, tangential contact history),
 - ``state.json``: the exchange loop (counters, energies, last row/wrench), the mechanism state
-  (``FrontEndState.to_dict``), the recorder rows, the output schedule, the RNG state and the
-  digest of the physics part of the config.
+  (``FrontEndState.to_dict``), the recorder rows, the output position, the seed (the only random
+  draws are the cached bed's) and the digest of the physics part of the config.
 
 It is built in a temporary folder and renamed into place; ``checkpoint/latest`` (a one-line
 text file, itself replaced atomically) then names it, and older checkpoints are removed.  A

@@ -71,8 +71,8 @@ class BucketSection(_Section):
     floor_length_m: float = Field(3.4, ge=0.5, le=10.0, description="inside floor, heel to lip")
     back_height_m: float = Field(2.0, ge=0.3, le=6.0, description="inside height of the back wall")
     back_rake_m: float = Field(0.4, ge=0.0, le=3.0, description="how far the back wall leans back at its top")
-    lip_rise_m: float = Field(0.35, ge=0.0, le=2.0, description="height of the lip plate above the floor")
-    lip_reach_m: float = Field(0.3, ge=0.0, le=2.0, description="forward reach of the lip plate")
+    lip_rise_m: float = Field(0.05, ge=0.0, le=2.0, description="height of the lip edge above the floor")
+    lip_reach_m: float = Field(0.4, ge=0.0, le=2.0, description="forward reach of the lip plate")
     shell_thickness_m: float = Field(0.15, ge=0.02, le=0.5, description="plate thickness of floor, back, lip")
     tooth_length_m: float = Field(0.55, ge=0.0, le=2.0, description="tooth reach beyond the lip")
     tooth_depth_m: float = Field(0.18, ge=0.02, le=1.0, description="tooth thickness at its base")
@@ -83,7 +83,7 @@ class BucketSection(_Section):
                           "default: placed so the tooth tip lands on the mechanism's bucket.teeth_local_m")
     forward_sign: Literal[-1, 1] = Field(
         -1, description="+1 if the teeth point along the bucket frame's +x, -1 along -x")
-    angle_offset_deg: float = Field(10.0, ge=-180.0, le=180.0,
+    angle_offset_deg: float = Field(15.0, ge=-180.0, le=180.0,
                                     description="rotation of the drawn section within the bucket frame "
                                                 "(+ pitches the lip down)")
 

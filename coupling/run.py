@@ -106,6 +106,7 @@ def physics_digest(cfg: CouplingConfig) -> str:
     d.pop("output")
     d.pop("checkpoint")
     d["run"].pop("name")
+    d["bed"].pop("cache_dir")
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -186,7 +187,17 @@ class CoupledRun:
         self.bed_wall_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         if resume_from is None:
-            sim, body = self._build_dem(self.bed.sim_path, spec, pose0)
+            try:
+                sim, body = self._build_dem(self.bed.sim_path, spec, pose0)
+            except (ValueError, KeyError, OSError) as exc:
+                if self.bed.generated:
+                    raise
+                # a cache entry the engine can no longer read (format change): make it again
+                log.warning("bed: cached %s unreadable (%s); generating it again", self.bed.folder, exc)
+                shutil.rmtree(self.bed.folder, ignore_errors=True)
+                self.bed = bedmod.get_bed(td, spec, cfg.bed.cache_dir)
+                self.bed_wall_s = time.perf_counter() - t0
+                sim, body = self._build_dem(self.bed.sim_path, spec, pose0)
             self._check_clear(sim, pose0)
         else:
             sim, body = self._load_dem(ckpt.dem_path(resume_from))
@@ -335,7 +346,7 @@ class CoupledRun:
         rec.write_csv(self.out / "timeseries.csv")
         state = dict(physics_digest=physics_digest(self.cfg), row_index=row_index,
                      loop=self.loop.state_dict(), recorder=rec.state_dict(),
-                     rng=np.random.default_rng(self.cfg.run.seed).bit_generator.state,
+                     seed=self.cfg.run.seed,      # the only random draws are the (cached) bed's
                      jit_compile_s=self.jit_compile_s, dem_ms_per_substep=self.dem_ms,
                      wall_before_s=self.wall_before_s + (time.perf_counter() - self.t_start))
         ckpt.save(self.out / "checkpoint", self.loop.c.substeps, self.sim, state)
@@ -379,6 +390,9 @@ class CoupledRun:
                 t0 = time.perf_counter()
                 gif.close()
                 self.out_wall["gif_s"] += time.perf_counter() - t0
+                self.out_wall["gif_render_cpu_s"] = float(getattr(gif, "render_cpu_s_total", 0.0)
+                                                          + getattr(gif, "encode_cpu_s", 0.0))
+                self.out_wall["gif_frames"] = int(getattr(gif, "n_frames", 0))
             rec.write_csv(self.out / "timeseries.csv")
             bad = rec.nonfinite()
             if bad:
@@ -457,12 +471,15 @@ class CoupledRun:
         # bucket held at its last pose, after every result is recorded
         n_probe = self.cfg.coupling.overhead_probe_substeps
         if n_probe > 0:
-            p = loop.mech.pose()
-            self.dem.set_pose(Pose(p.x_m, p.y_m, p.angle_rad))
-            self.sim.step(1)
-            t0 = time.perf_counter()
-            self.sim.step(max(n_probe, 1))
-            self.dem_ms = 1e3 * (time.perf_counter() - t0) / max(n_probe, 1)
+            try:
+                p = loop.mech.pose()
+                self.dem.set_pose(Pose(p.x_m, p.y_m, p.angle_rad))
+                self.sim.step(1)
+                t0 = time.perf_counter()
+                self.sim.step(n_probe)
+                self.dem_ms = 1e3 * (time.perf_counter() - t0) / n_probe
+            except Exception as exc:     # a reference timing only: never lose a finished run to it
+                log.warning("DEM-alone probe failed (%s: %s)", type(exc).__name__, exc)
 
     def _plots(self):
         if not self.cfg.output.plots:
@@ -523,8 +540,12 @@ class CoupledRun:
             "loop_exchange_ms_per_substep": 1e3 * c.wall_exchange_s / max(c.substeps, 1),
             "loop_mechanism_ms_per_step": 1e3 * c.wall_mech_s / max(c.mech_steps, 1),
             "output_wall_s": dict(getattr(self, "out_wall", {})),
+            # GIF cost against the coupled loop: time it held the run, and its CPU time
+            # (rendering runs in a background thread, so on a loaded machine both matter)
             "gif_fraction_of_loop": (getattr(self, "out_wall", {}).get("gif_s", 0.0) / wall_loop
                                      if wall_loop > 0 else None),
+            "gif_cpu_fraction_of_loop": (getattr(self, "out_wall", {}).get("gif_render_cpu_s", 0.0)
+                                         / wall_loop if wall_loop > 0 else None),
             "particle_steps_per_s": self.n_discs * c.substeps / wall_loop if wall_loop > 0 else 0.0,
             "final_payload_kg": payload_kg,
             "final_fill_m3": bank_m3,
@@ -548,6 +569,9 @@ class CoupledRun:
         for k, v in list(s.items()):
             if isinstance(v, float) and not math.isfinite(v):
                 s[k] = None
+        for col in ("hoist_tension_N", "drag_tension_N"):
+            if col in a and len(t):
+                s[f"min_{col}"] = float(a[col].min())
         if status == "ok" and len(rec):
             w = float(a["payload_kg"][-1]) * G if "payload_kg" in a else 0.0
             s["final_hoist_tension_N"] = float(a["hoist_tension_N"][-1]) if "hoist_tension_N" in a else None
@@ -555,6 +579,11 @@ class CoupledRun:
         return s
 
     def _report(self, s: dict):
+        for col in ("hoist_tension_N", "drag_tension_N"):
+            v = s.get(f"min_{col}")
+            if v is not None and v < 0:
+                log.warning("%s went negative (%.0f N): a rigid rope would be pushing; the prescribed "
+                            "path presses the bucket into the bank harder than it weighs", col, v)
         if self.quiet:
             return
         log.info("done: %d discs, %.3f s simulated in %.1f s wall (JIT %.1f s); %.2f M particle-steps/s; "

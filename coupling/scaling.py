@@ -536,9 +536,14 @@ def measure_fixed_rss(arch: str | None, log_path: Path, timeout_s: float = 300.0
 
 
 def _num(x: Any) -> float | None:
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+    """A finite number from a value or a CSV cell (so plots redraw from scaling.csv), else None."""
+    if isinstance(x, bool) or x is None:
         return None
-    return float(x)
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
 
 
 def rung_row(rung: Rung, res: ChildResult | None, summary: dict | None,
@@ -588,6 +593,13 @@ def analyse(rows: Sequence[dict], fit_min_n_discs: int = 0) -> dict:
             out["fit_n_discs_min"] = int(min(ns)) if ns else None
             out["fit_n_discs_max"] = int(max(ns)) if ns else None
             out["fit_rungs"] = [r["rung"] for r in ok if _num(r.get(col)) and _num(r[col]) > 0]
+    every = [(_num(r["n_discs"]), _num(r.get("coupled_ms_per_substep"))) for r in rows
+             if r["status"] == "ok" and _num(r.get("n_discs"))]
+    every = [(n, c) for n, c in every if c is not None and c > 0]
+    try:  # the same fit over every successful rung, whatever fit_min_n_discs says
+        out["cost_exponent_all_rungs"] = fit_power_law([n for n, _ in every], [c for _, c in every])[0]
+    except ValueError:
+        out["cost_exponent_all_rungs"] = None
     mem = [(_num(r["n_discs"]), _num(r.get("peak_rss_MiB"))) for r in ok]
     mem = [(n, m) for n, m in mem if m is not None]
     try:
@@ -631,6 +643,8 @@ def plot_scaling(rows: Sequence[dict], fit: dict, path: Path) -> None:
     if fit.get("cost_exponent") is not None:
         title += (f": fitted exponent {fit['cost_exponent']:.3f} "
                   f"(N {fit['fit_n_discs_min']:,}..{fit['fit_n_discs_max']:,})")
+    elif fit.get("cost_exponent_all_rungs") is not None:
+        title += f": exponent over all rungs {fit['cost_exponent_all_rungs']:.3f}"
     ax1.set(xlabel="disc count N", ylabel="wall time per substep [ms]", title=title)
     for r in rows:
         if r["status"] != "ok":
@@ -645,6 +659,12 @@ def plot_scaling(rows: Sequence[dict], fit: dict, path: Path) -> None:
         if pts:
             ax2.plot(*zip(*pts), marker=marker, label=label)
     ax2.set_xscale("log")
+    radii_mm = sorted({_num(r["disc_radius_m"]) * 1e3 for r in ok if _num(r["disc_radius_m"])})
+    if radii_mm:  # label the rungs' radii themselves, not log-axis decades
+        from matplotlib.ticker import NullFormatter
+
+        ax2.set_xticks(radii_mm, [f"{x:g}" for x in radii_mm])
+        ax2.xaxis.set_minor_formatter(NullFormatter())
     ax2.set(xlabel="disc radius [mm]", ylabel="cutting resistance [N]",
             title="cutting resistance in the window (does it converge?)")
     if ok:

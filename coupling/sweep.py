@@ -305,7 +305,11 @@ def _start_client(scheduler: str | None, workers: int):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler, timeout="30s"), None
+        try:
+            return Client(scheduler, timeout="30s"), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConfigError(f"--scheduler {scheduler}: cannot connect ({type(exc).__name__}: "
+                              f"{exc}); start one with `dask scheduler` (docs/SWEEPS.md)") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster), cluster
@@ -330,7 +334,6 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, scheduler: str | None = None,
     from tqdm import tqdm
 
     out_dir = Path(out_dir).resolve()
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
     cfg = sweep.config
     cols = columns(sweep)
     rows: dict[str, dict] = {}
@@ -347,13 +350,14 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, scheduler: str | None = None,
     def flush() -> None:
         atomic_write_csv(out_dir / "sweep.csv", cols, [rows[p.run_id] for p in sweep.points])
 
+    n_workers = workers or cfg.workers
+    client, cluster = _start_client(scheduler, n_workers) if todo else (None, None)
+    (out_dir / "runs").mkdir(parents=True, exist_ok=True)  # only once the cluster is there
     flush()
     if not quiet:
         print(f"{len(sweep.points)} runs in the design, {len(sweep.points) - len(todo)} already "
               f"complete, {len(todo)} to run", file=sys.stderr)
     if todo:
-        n_workers = workers or cfg.workers
-        client, cluster = _start_client(scheduler, n_workers)
         try:
             from distributed import as_completed
 
@@ -468,7 +472,8 @@ def plot_main_effects(sweep: Sweep, rows: Sequence[dict], path: Path) -> None:
     import numpy as np
 
     responses, factors = sweep.config.responses, sweep.factor_keys
-    fig, axes = plt.subplots(len(responses), len(factors), squeeze=False,
+    # one y scale per response row, so the factors' effects on it compare at a glance
+    fig, axes = plt.subplots(len(responses), len(factors), squeeze=False, sharey="row",
                              figsize=(3.2 * len(factors) + 0.8, 2.4 * len(responses) + 0.6))
     ok = [r for r in rows if r.get("status") == "ok"]
     for i, resp in enumerate(responses):
@@ -534,8 +539,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_CONFIG
     out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
     t0 = time.perf_counter()
-    rows = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                     threads_per_run=args.threads_per_run, quiet=args.quiet)
+    try:
+        rows = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+                         threads_per_run=args.threads_per_run, quiet=args.quiet)
+    except ConfigError as exc:  # the scheduler cannot be reached
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_CONFIG
     bad = [r["run_id"] for r in rows if r["status"] != "ok"]
     if not args.quiet:
         print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} in {time.perf_counter() - t0:.1f} s"

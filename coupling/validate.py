@@ -2,7 +2,7 @@
 the report.
 
 Writes ``DIR/VALIDATION.md``, figures under ``DIR/validation/`` and ``DIR/validation/results.json``
-(every case, machine-readable).  The default DIR is ``docs`` for the full run (the committed report)
+(every case, machine-readable; figure paths relative to DIR).  The default DIR is ``docs`` for the full run (the committed report)
 and ``runs/validation_quick`` for ``--quick`` (reduced sizes, for the test suite), so a quick run
 never overwrites the committed report unless asked to.  Exit status: 0 when every case passes,
 1 when any case fails, errors or lacks its reference (the report is still written, with every case),
@@ -49,8 +49,8 @@ FAMILY_NOTES = {
     "cutting": "A vertical blade moves at 0.2 m/s through a bed settled with the bench's disc parameters "
                "(density 2200 kg/m^3, restitution 0.3, friction 0.5, rolling friction 0.05) at a smaller "
                "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d.",
-    "convergence": "The same blade cut in a smaller box as the disc radius halves (or the bench cut of "
-                   "`coupling.scaling` when --scaling-csv is given).",
+    "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, and the bench cut "
+                   "of `python -m coupling.scaling` from its scaling.csv.",
     "coupled": "The coupled run `python -m coupling.run` (configs/smoke.yaml with --quick, configs/bench.yaml "
                "otherwise, or --coupled-run DIR), checked from its timeseries.csv and summary.json.",
 }
@@ -65,7 +65,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--cases", nargs="+", metavar="PREFIX",
                    help="run only the case groups with a case id (or family) starting with PREFIX")
     p.add_argument("--scaling-csv", help="scaling.csv of `python -m coupling.scaling` for case 5 "
-                                         "(default: run a small radius ladder)")
+                                         "(default: runs/scaling/scaling.csv)")
     p.add_argument("--coupled-run", help="an existing coupling.run folder for case 6 (default: run "
                                          "configs/smoke.yaml with --quick, configs/bench.yaml otherwise)")
     p.add_argument("--coupled-config", help="coupled-run config to run for case 6")
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
               "mode": "quick" if a.quick else "full", "elapsed_s": elapsed,
               "machine": f"{platform.machine()} {platform.system()}, Taichi arch {a.arch}, f64",
               "families": FAMILIES, "family_notes": FAMILY_NOTES, "references": str(a.references)}
-    write_json(fig_dir / "results.json", results, header)
+    write_json(fig_dir / "results.json", results, header, base=out)
     atomic_write_text(out / "VALIDATION.md", markdown(results, header, fig_dir, out))
     n_bad = sum(r.status != PASS for r in results)
     print(f"[validate] {len(results) - n_bad}/{len(results)} cases pass; report {out / 'VALIDATION.md'} "

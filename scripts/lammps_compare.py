@@ -8,7 +8,8 @@ The bed is the one of ``python -m taichi_dem.bench``: r = 0.05 m discs on a jitt
 restitution 0.5, friction 0.5, k_t = 2/7 k_n, dt = contact time / 30, floor and side walls.
 LAMMPS side: ``dimension 2``, ``pair_style gran/hooke/history``, ``fix enforce2d``,
 ``set ... density/disc`` (m = rho pi r^2) and ``fix nve/sphere disc`` (I = m r^2 / 2).
-Each code first runs ``--settle`` untimed steps, then ``--steps`` timed ones.
+Each code first runs ``--settle`` untimed steps (stopping every disc every 300 steps for the
+first three quarters of them, as the benchmark does), then ``--steps`` timed ones.
 """
 from __future__ import annotations
 
@@ -30,10 +31,7 @@ from taichi_dem.params import damping_ratio_unclipped  # noqa: E402
 
 def lammps_input(n: int, folder: Path, settle: int, steps: int) -> Path:
     """Write data + input files for an n-disc bed; returns the input path."""
-    import taichi_dem as td
-
-    w, h = bench.bed_box(n)
-    x, r = td.fill_region(0.0, 0.0, w, h * 1.02, bench.RADIUS_M, jitter=1.0, gap=bench.GAP, n_max=n, seed=0)
+    x, r, w, h = bench.bed_coordinates(n)                      # the same coordinates as the benchmark
     m = bench.DENSITY * math.pi * bench.RADIUS_M ** 2            # kg per m of thickness
     m_eff = 0.5 * m
     zeta = damping_ratio_unclipped(bench.RESTITUTION)           # LAMMPS hooke does not clip F_n
@@ -51,6 +49,12 @@ def lammps_input(n: int, folder: Path, settle: int, steps: int) -> Path:
         for k, (p, rr) in enumerate(zip(x, r)):
             f.write(f"{k + 1} 1 {2 * rr:.10g} {bench.DENSITY} {p[0]:.12g} {p[1]:.12g} 0\n")
     pair = f"{bench.K_N} {k_t} {gamma_n} {0.5 * gamma_n} {bench.FRICTION} 1"
+    # the same settling as taichi_dem.bench: stop every disc every QUENCH steps for 3/4 of it
+    quench_steps = (3 * settle) // 4
+    quench = ""
+    for k in range(0, quench_steps, bench.QUENCH):
+        quench += (f"run {min(bench.QUENCH, quench_steps - k)}\nvelocity all set 0.0 0.0 0.0\n"
+                   "set group all omega 0.0 0.0 0.0\n")
     inp = folder / f"in.bed_{n}"
     inp.write_text(f"""# taichi_dem benchmark bed, {x.shape[0]} discs
 units si
@@ -71,7 +75,7 @@ fix sides all wall/gran hooke/history {pair} xplane 0.0 {w}
 fix 2d all enforce2d
 timestep {dt}
 thermo 1000
-run {settle}
+{quench}run {settle - quench_steps}
 run {steps}
 """)
     return inp

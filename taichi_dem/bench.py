@@ -4,7 +4,7 @@
                                [--steps 400] [--settle-steps 1500] [--arch cpu] [--threads N]
 
 The bed matches the LAMMPS comparison (scripts/lammps_compare.py): r = 0.05 m discs on a jittered
-hexagonal lattice in a box 4 x wider than tall, density 2600 kg/m^3, restitution 0.5, friction 0.5,
+hexagonal lattice in a box about 10 x wider than tall, density 2600 kg/m^3, restitution 0.5, friction 0.5,
 tangential history and rotation on, dt = contact time / 30.  Kernel compilation (or loading from
 Taichi's offline cache; ``--cold-cache`` forces a full compile) is timed apart as ``jit_s`` on a
 200-disc warm-up bed; each size's first step (allocation, insertion checks, first neighbour build)
@@ -23,31 +23,43 @@ import numpy as np
 
 RADIUS_M = 0.05
 DENSITY = 2600.0
-K_N = 1e7            # N/m for a 1 m thick disc; overlap under a 10 m bed ~ 1e-3 r
+K_N = 1e8            # N/m for a 1 m thick disc: overlap at the bottom of the 1M-disc bed (30 m) ~ 1.5% r
 RESTITUTION = 0.5
 FRICTION = 0.5
 DT_FRACTION = 1.0 / 30.0
 QUENCH = 300        # steps between kinetic-energy quenches while settling
-GAP = 0.001         # lattice gap, fraction of the diameter: the bed closes up within ~1000 steps
+GAP = 0.0           # discs start touching on the lattice, so the bed is dense from the start
+JITTER = 1e-3       # then each centre moves by up to JITTER x r (overlaps of at most 2e-3 r)
 
 
-def bed_box(n: int, radius: float = RADIUS_M, aspect: float = 4.0, gap: float = GAP):
+def bed_box(n: int, radius: float = RADIUS_M, aspect: float = 10.0, gap: float = GAP):
     """(width, height) [m] of a box holding about n discs on a hex lattice, width ~ aspect x height.
 
     The width fits a whole number of lattice spacings, so the long rows touch both side walls and
     the lattice meets the two walls alike (a ragged right edge leaves gaps the bed collapses into).
     """
     a = 2.0 * radius * (1.0 + gap)
-    area = n * a * a * math.sqrt(3.0) / 2.0
+    area = n * a * a * math.sqrt(3.0) / 2.0          # hex lattice: a^2 sqrt(3)/2 per disc, m^2
     h = math.sqrt(area / aspect)
     cols = max(2, round(aspect * h / a))
     return (cols - 1) * a + 2.0 * radius, h
 
 
-def build_bed(td, n: int, seed: int = 0):
+def bed_coordinates(n: int, seed: int = 0):
+    """Centres (N, 2), radii (N,) and the box (width, height) [m] of the benchmark bed."""
+    from .prep import fill_region
+
     w, h = bed_box(n)
+    x, r = fill_region(0.0, 0.0, w, h * 1.3, RADIUS_M, jitter=0.0, gap=GAP, n_max=n, seed=seed)
+    x = x + np.random.default_rng(seed).uniform(-JITTER * RADIUS_M, JITTER * RADIUS_M, x.shape)
+    x[:, 0] = np.clip(x[:, 0], r, w - r)
+    x[:, 1] = np.maximum(x[:, 1], r)
+    return x, r, w, h
+
+
+def build_bed(td, n: int, seed: int = 0):
+    x, r, w, h = bed_coordinates(n, seed)
     law = td.LinearSpringDashpot(k_n=K_N, restitution=RESTITUTION, friction=FRICTION, k_t_ratio=2.0 / 7.0)
-    x, r = td.fill_region(0.0, 0.0, w, h * 1.02, RADIUS_M, jitter=1.0, gap=GAP, n_max=n, seed=seed)
     sim = td.Simulation(law=law, gravity=(0.0, -9.81), thickness_m=1.0, dt_fraction=DT_FRACTION,
                         domain=((-0.5, -0.5), (w + 0.5, 2.0 * h + 1.0)))
     sim.add_discs(x=x, radius=r, density=DENSITY)

@@ -16,11 +16,12 @@ import taichi as ti
 
 
 @ti.func
-def linear_law(delta, vn, vt, wrel, xi_old, mr_old, m_eff, r_eff, dt,
-               k_n, zeta, k_t, mu, mu_r, cohesion, clip, rolling: ti.template()):
-    """Returns (fn, ft, xi_new, mr, mr_new, power_dissipated[W])."""
-    sq = ti.sqrt(m_eff)
-    g_n = 2.0 * zeta * ti.sqrt(k_n) * sq          # N s/m
+def linear_law(delta, vn, vt, wrel, xi_old, mr_old, sq, r_eff, dt,
+               k_n, c_n, k_t, c_t, mu, mu_r, cohesion, clip, rolling: ti.template()):
+    """Returns (fn, ft, xi_new, mr, mr_new, power_dissipated[W]).
+
+    sq = sqrt(m_eff) [kg^0.5]; c_n = 2 zeta sqrt(k_n), c_t = 2 zeta sqrt(k_t) (precomputed)."""
+    g_n = c_n * sq                                # N s/m
     fn_raw = k_n * delta + g_n * vn               # N, repulsive positive
     fn = fn_raw
     if clip != 0 and fn < 0.0:
@@ -30,7 +31,7 @@ def linear_law(delta, vn, vt, wrel, xi_old, mr_old, m_eff, r_eff, dt,
     if fn_raw > 0.0 or clip == 0:
         p += g_n * vn * vn                         # dashpot power, W
     # tangential spring-dashpot with Coulomb cap
-    g_t = 2.0 * zeta * ti.sqrt(k_t) * sq
+    g_t = c_t * sq
     xi = xi_old + vt * dt
     ft = -k_t * xi - g_t * vt
     cap = mu * fpos

@@ -129,6 +129,9 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new:
                         mr = hist_old[i, L.HN_W * b + 1]
                 hist_new[i, L.HN_W * a] = xi
                 hist_new[i, L.HN_W * a + 1] = mr
+                mi = props[i, L.PM]
+                mj = props[j, L.PM]
+                hist_new[i, L.HN_W * a + 2] = ti.sqrt(mi * mj / (mi + mj))    # sqrt(m_eff), kg^0.5
             # segments near the disc
             s0 = maxn + 1
             h0 = L.HN_W * maxn
@@ -199,15 +202,17 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
     os_ = _i(geo, L.OS)
     ovl = geo[L.OVL]
     k_n = geo[L.K_N]
-    zeta = geo[L.ZETA]
+    c_n = geo[L.CN]
     k_t = geo[L.K_T]
+    c_t = geo[L.CT]
     mu = geo[L.MU]
     mu_r = geo[L.MU_R]
     coh = geo[L.COH]
     clip = _i(geo, L.CLIP)
     wk_n = geo[L.WALL + L.K_N]
-    wzeta = geo[L.WALL + L.ZETA]
+    wc_n = geo[L.WALL + L.CN]
     wk_t = geo[L.WALL + L.K_T]
+    wc_t = geo[L.WALL + L.CT]
     wmu = geo[L.WALL + L.MU]
     wmu_r = geo[L.WALL + L.MU_R]
     wcoh = geo[L.WALL + L.COH]
@@ -219,8 +224,8 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
             vxi = src[i, L.SVX]
             vyi = src[i, L.SVY]
             wi = src[i, L.SW]
-            ri = props[i, L.PR]
-            mi = props[i, L.PM]
+            ri = src[i, L.SR]
+            mi = src[i, L.SM]
             fx = 0.0
             fy = 0.0
             tq = 0.0
@@ -231,13 +236,14 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                 j = nbr[i, 1 + k]
                 dx = src[j, L.SX] - xi_
                 dy = src[j, L.SY] - yi
-                rj = props[j, L.PR]
+                rj = src[j, L.SR]
                 rs = ri + rj
                 d2 = dx * dx + dy * dy
                 if d2 < rs * rs:
                     d = ti.sqrt(d2)
-                    nx = dx / d
-                    ny = dy / d
+                    inv_d = 1.0 / d
+                    nx = dx * inv_d
+                    ny = dy * inv_d
                     delta = rs - d
                     if delta > ovl * ti.min(ri, rj):
                         _set_flag(iaux, L.OVERLAP, i, j)
@@ -246,18 +252,17 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     rvy = vyi - src[j, L.SVY]
                     vn = rvx * nx + rvy * ny
                     vt = -rvx * ny + rvy * nx + wi * ri + wj * rj
-                    mj = props[j, L.PM]
                     fn, ft, xin, mr, mrn, p = linear_law(
                         delta, vn, vt, wi - wj, hist[i, L.HN_W * k], hist[i, L.HN_W * k + 1],
-                        mi * mj / (mi + mj), ri * rj / rs, dt, k_n, zeta, k_t, mu, mu_r, coh, clip,
-                        rolling)
+                        hist[i, L.HN_W * k + 2], ri * rj / rs, dt, k_n, c_n, k_t, c_t, mu, mu_r,
+                        coh, clip, rolling)
                     hist[i, L.HN_W * k] = xin
                     if ti.static(rolling):
                         hist[i, L.HN_W * k + 1] = mrn
                     fx += -fn * nx - ft * ny
                     fy += -fn * ny + ft * nx
                     tq += ri * ft + mr
-                    fsum += ti.sqrt(fn * fn + ft * ft)
+                    fsum += ti.abs(fn)
                     if ti.static(energy):
                         ed += 0.5 * p * dt
                 else:
@@ -297,8 +302,8 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     vn = rvx * nx + rvy * ny
                     vt = -rvx * ny + rvy * nx + wi * ri
                     fn, ft, xin, mr, mrn, p = linear_law(
-                        delta, vn, vt, wi - wb, hist[i, hk], hist[i, hk + 1], mi, ri, dt,
-                        wk_n, wzeta, wk_t, wmu, wmu_r, wcoh, wclip, rolling)
+                        delta, vn, vt, wi - wb, hist[i, hk], hist[i, hk + 1], ti.sqrt(mi), ri, dt,
+                        wk_n, wc_n, wk_t, wc_t, wmu, wmu_r, wcoh, wclip, rolling)
                     hist[i, hk] = xin
                     if ti.static(rolling):
                         hist[i, hk + 1] = mrn
@@ -307,7 +312,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     fx += cfx
                     fy += cfy
                     tq += ri * ft + mr
-                    fsum += ti.sqrt(fn * fn + ft * ft)
+                    fsum += ti.abs(fn)
                     hist[i, hk + 2] = -cfx          # force on the segment, N
                     hist[i, hk + 3] = -cfy
                     hist[i, hk + 4] = cx            # contact point, m
@@ -336,6 +341,8 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
             dst[i, L.SVX] = vx
             dst[i, L.SVY] = vy
             dst[i, L.SW] = w
+            dst[i, L.SR] = ri
+            dst[i, L.SM] = mi
             dst[i, L.SF] = fsum
             ddx = x - props[i, L.PXR]
             ddy = y - props[i, L.PYR]

@@ -371,6 +371,8 @@ class Simulation:
         state[:, L.SX:L.SY + 1] = self._x
         state[:, L.SVX:L.SVY + 1] = self._v
         state[:, L.SW] = self._w
+        state[:, L.SR] = self._r
+        state[:, L.SM] = m
         self._state = [ti.ndarray(real, (n, L.STATE_W)), ti.ndarray(real, (n, L.STATE_W))]
         self._props = ti.ndarray(real, (n, L.PROPS_W))
         self._nbr = [ti.ndarray(ti.i32, (n, wi)), ti.ndarray(ti.i32, (n, wi))]
@@ -415,6 +417,8 @@ class Simulation:
             geo[off + L.MU_R] = law.rolling_friction
             geo[off + L.COH] = law.cohesion_N
             geo[off + L.CLIP] = 1.0 if law.clip_normal else 0.0
+            geo[off + L.CN] = 2.0 * law.damping_ratio * math.sqrt(law.k_n)   # gamma_n / sqrt(m_eff)
+            geo[off + L.CT] = 2.0 * law.damping_ratio * math.sqrt(law.k_t)
         geo[L.GX], geo[L.GY] = self.gravity
         geo[L.DT] = self._dt_cached
         geo[L.SKIN] = self._skin
@@ -636,7 +640,8 @@ class Simulation:
         return self._mass()
 
     def contact_force_magnitudes(self) -> np.ndarray:
-        """Per disc, the sum over its contacts of |F| [N] in the last step (force-chain colouring)."""
+        """Per disc, the sum over its contacts of the normal force |F_n| [N] in the last step
+        (force-chain colouring, VTK output)."""
         return self._state_np()[:, L.SF].copy()
 
     def kinetic_energy(self) -> float:

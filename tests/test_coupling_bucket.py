@@ -26,10 +26,12 @@ def test_teeth_tagged_apart_and_tip_placed_on_the_mechanism_teeth():
     assert set(g.tags) == {TEETH, SHELL} and g.tags.count(TEETH) >= 2
     assert len(g.tags) == len(g.segments)
     assert np.allclose(g.tip_m, (-2.2, -1.2))
-    # the tip is a vertex of a teeth segment and the most forward point (-x is forward here)
+    # the tip is a vertex of a teeth segment, ahead of the whole shell contour (-x is forward
+    # here) and, pitched lip-down, the lowest point: the teeth meet the bank first
     teeth_vertices = {int(i) for s, t in zip(g.segments, g.tags) if t == TEETH for i in s}
     assert any(np.allclose(g.vertices_m[i], g.tip_m) for i in teeth_vertices)
-    assert g.tip_m[0] == pytest.approx(g.vertices_m[:, 0].min())
+    assert g.tip_m[0] < g.outline_m()[:, 0].min()
+    assert g.tip_m[1] == pytest.approx(g.vertices_m[:, 1].min())
     # the payload region lies inside the shell's bounding box and winds counter-clockwise
     assert polygon_area(g.inner_polygon_m) > 0
     lo, hi = g.vertices_m.min(axis=0), g.vertices_m.max(axis=0)

@@ -3,7 +3,6 @@ mechanism run on its own."""
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from coupling.config import mechanism_dict, validate

@@ -102,10 +102,19 @@ def test_bed_is_cached_and_reused(smoke_run, cache, tmp_path):
     assert s2["bed_generated"] is False and s2["n_discs"] == s1["n_discs"]
     with np.load(smoke_run / "bed_initial.npz") as a, np.load(out / "bed_initial.npz") as b:
         assert np.array_equal(a["x_m"], b["x_m"])
-    # a different bed parameter is a different bed
-    out3 = tmp_path / "other"
-    assert main(_argv(out3, cache, "--set", "run.duration_s=0.02", "--set", "bed.radius_spread=0.05")) == 0
-    assert json.loads((out3 / "summary.json").read_text())["bed_generated"] is True
+    # every bed parameter is part of the cache key; a run setting is not
+    from coupling.bed import place_bed
+    from coupling.config import load_config
+
+    def key(*sets):
+        cfg, _ = load_config(SMOKE, list(sets))
+        return place_bed(cfg, -0.6, 59.0, -1.0, 3.4).key()
+
+    base = key()
+    for s in ("bed.radius_spread=0.05", "bed.disc_radius_m=0.07", "dem.friction=0.4", "run.seed=2",
+              "bed.surface_gap_m=0.05", "dem.k_n_N_m=6e7"):
+        assert key(s) != base, s
+    assert key("run.duration_s=0.1", "output.gif=true") == base
 
 
 def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypatch):
@@ -147,3 +156,33 @@ def test_a_bed_touching_the_bucket_fails_cleanly(taichi_runtime, cache, tmp_path
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "failed" and "bed.surface_gap_m" in s["error"]
     assert not (out / "timeseries.csv").exists()
+
+
+@pytest.mark.slow
+def test_sigkilled_process_resumes_to_the_same_end(smoke_run, cache, tmp_path):
+    """The real thing: SIGKILL a child process after its first checkpoint, resume it in another."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "sigkill"
+    cmd = [sys.executable, "-m", "coupling.run", *_argv(out, cache, "--set", "checkpoint.interval_s=0.05")]
+    child = subprocess.Popen(cmd, cwd=str(CONFIGS.parent), stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    latest = out / "checkpoint" / "latest"
+    t0 = time.monotonic()
+    while not latest.exists() and child.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.05)
+    if child.poll() is not None:
+        pytest.skip("the child finished before it could be killed")
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    assert not (out / "summary.json").exists()
+    res = subprocess.run(cmd + ["--resume"], cwd=str(CONFIGS.parent), capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    h_full, full = _read_csv(smoke_run / "timeseries.csv")
+    h_res, resumed = _read_csv(out / "timeseries.csv")
+    assert h_full == h_res
+    np.testing.assert_allclose(resumed, full, rtol=1e-9, atol=1e-6)

@@ -16,7 +16,7 @@ def _box_bed(td, n_max=400, seed=0, **kw):
 def test_settled_bed_wall_forces_carry_its_weight(taichi_runtime):
     td = taichi_runtime
     sim, walls = _box_bed(td)
-    td.settle(sim, ke_per_disc_J=1e-9, max_time_s=5.0)
+    sim.settle(ke_per_disc_J=1e-9, max_time_s=5.0)
     weight = sim.masses().sum() * 9.81
     f = sum(w.force() for w in walls)
     assert f[1] == pytest.approx(-weight, rel=0.005)

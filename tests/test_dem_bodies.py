@@ -1,5 +1,4 @@
 """Kinematic bodies: wrench reduction, tags, impulse balance, convex corners, energy bookkeeping."""
-import math
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """Linked cells and Verlet lists against brute force."""
 import numpy as np
-import pytest
 
 
 def _brute_pairs(x, r, cut):
@@ -62,3 +61,26 @@ def test_contacts_stay_exact_while_discs_move(taichi_runtime):
         assert got == want
         seen_contacts += len(want)
     assert seen_contacts > 40 and sim.rebuilds > 3
+
+
+def test_spring_history_survives_rebuilds(taichi_runtime):
+    # a disc held on a 10 degree slope by static friction and rolling resistance (tan 10 deg < both):
+    # with a skin so thin that the lists are rebuilt at nearly every step, only carried-over
+    # tangential and rolling springs keep it in place
+    import math
+    td = taichi_runtime
+    ang, r, g = math.radians(10.0), 0.02, 9.81
+    law = td.LinearSpringDashpot(k_n=1e6, restitution=0.5, friction=0.6, rolling_friction=0.5)
+    sim = td.Simulation(law=law, gravity=(0.0, -g), thickness_m=0.1, skin=1e-9,
+                        domain=((-1, -1), (1, 1)))
+    t_hat = np.array([math.cos(ang), -math.sin(ang)])
+    n_hat = np.array([math.sin(ang), math.cos(ang)])
+    sim.add_segment(tuple(-0.5 * t_hat), tuple(0.5 * t_hat))
+    m = 2000 * math.pi * r * r * 0.1
+    sim.add_discs(x=[(r - m * g * math.cos(ang) / law.k_n) * n_hat], radius=[r], density=2000.0)
+    sim.advance(0.05)
+    x0 = sim.positions()[0].copy()
+    rb0 = sim.rebuilds
+    sim.advance(0.2)
+    assert sim.rebuilds - rb0 > 100
+    assert np.linalg.norm(sim.positions()[0] - x0) < 1e-3 * r

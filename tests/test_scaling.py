@@ -146,6 +146,7 @@ def test_ladder_through_cli_reports_failed_rung(fake_study, tmp_path):
     assert summary["n_ok"] == 2 and summary["n_failed"] == 2
     # the stand-in's cost is exactly 1e-4 N^1.25 ms: the fit must recover the exponent
     assert summary["cost_exponent"] == pytest.approx(1.25, abs=1e-9)
+    assert summary["cost_exponent_all_rungs"] == pytest.approx(1.25, abs=1e-9)
     assert summary["dem_cost_exponent"] == pytest.approx(1.25, abs=1e-9)
     assert summary["fit_n_discs_min"] == int(by["coarse"]["n_discs"])
     assert summary["fit_n_discs_max"] == int(by["fine"]["n_discs"])
@@ -260,6 +261,19 @@ def test_fit_power_law_recovers_exponent_and_needs_two_points():
     assert fit_power_law(n, [math.exp(v) for v in y])[0] == pytest.approx(expected, rel=1e-12)
     with pytest.raises(ValueError):
         fit_power_law([1e4, 1e4], [1.0, 2.0])
+
+
+def test_fit_range_excludes_small_rungs_and_failures():
+    def row(name, n, ms, status="ok"):
+        return {"rung": name, "n_discs": n, "coupled_ms_per_substep": ms, "dem_ms_per_substep": ms,
+                "peak_rss_MiB": None, "status": status}
+    # fixed overhead dominates the smallest rung; the failed rung carries no cost
+    rows = [row("a", 1e3, 5.0), row("b", 6e4, 6e4 * 1e-4), row("c", 2.5e5, 2.5e5 * 1e-4),
+            row("d", 1e6, None, status="failed")]
+    fit = scaling.analyse(rows, fit_min_n_discs=50_000)
+    assert fit["cost_exponent"] == pytest.approx(1.0, abs=1e-12)
+    assert (fit["fit_n_discs_min"], fit["fit_n_discs_max"], fit["fit_rungs"]) == (60000, 250000, ["b", "c"])
+    assert fit["cost_exponent_all_rungs"] < 0.9  # the small rung's overhead flattens the curve
 
 
 _HAS_RUN = (importlib.util.find_spec("coupling.run") is not None

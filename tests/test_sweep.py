@@ -134,6 +134,23 @@ def test_factorial_on_local_cluster_then_resume(fake_sweep, tmp_path):
                       for r in again}
 
 
+def test_sweep_on_an_existing_scheduler(fake_sweep, tmp_path):
+    """--scheduler ADDRESS: the runs go to a cluster started elsewhere (here a LocalCluster of two
+    single-thread workers standing in for `dask scheduler` + `dask worker --nthreads 1`); each
+    worker caps its run's threads at the cores of its machine over the cluster's slots there."""
+    from distributed import LocalCluster
+
+    cfg = fake_sweep([10, 20])
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert sw.main([str(cfg), "--out", str(out), "--scheduler", cluster.scheduler_address,
+                        "--quiet"]) == 0
+    _, rows = _read_csv(out / "sweep.csv")
+    assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
+    threads = {line.split()[1] for line in fake_sweep.log.read_text().splitlines()}
+    assert threads == {str(max(1, sw._cores() // 2))}
+
+
 def test_failing_runs_retried_once_and_recorded(fake_sweep, tmp_path):
     cfg = fake_sweep([10, -5])  # b.y = -5 is out of range: those runs exit with status 2
     out = tmp_path / "out"

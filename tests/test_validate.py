@@ -146,8 +146,10 @@ def test_quick_run_reports_every_case(quick_run):
         if c["status"] == ERROR:
             assert c["message"], cid
     for c in cases.values():
-        for f in c["figures"]:
-            assert Path(f).is_file() and Path(f).stat().st_size > 0
+        for f in c["figures"]:                      # relative to the report's folder
+            p = quick_run["out"] / f
+            assert p.is_file() and p.stat().st_size > 0, f
+            assert f"({f})" in text                 # drawn or linked in VALIDATION.md
 
 
 def test_quick_run_fails_when_a_reference_is_removed(quick_run):

@@ -173,7 +173,7 @@ granular.packing_fraction:
 
 # ---------------------------------------------------------------- 4. cutting
 cutting.mckyes_depth1: &mckyes
-  source: "McKyes fundamental earthmoving equation (McKyes 1985, Soil Cutting and Tillage, ch. 4; Reece 1964), c = c_a = q = 0, beta = 90 deg, delta = atan(mu_wall), phi from the repose test; mech.mckyes_cutting_force"
+  source: "McKyes fundamental earthmoving equation F = w (gamma d^2 N_gamma + q d N_q) (McKyes 1985, Soil Cutting and Tillage, ch. 4; Reece 1964), c = c_a = 0, surcharge q measured ahead of the blade, beta = 90 deg, delta = atan(mu_wall), phi from the repose test; mech.mckyes_cutting_force"
   compare: value
   rel_tol: 0.5
   unit: N/m
@@ -208,20 +208,32 @@ convergence.cutting_radius_halving:
   rel_tol: 0.25
   unit: N
   why_tolerance: "25%: in --quick the coarse rung has only 4-5 discs across the cut depth; expect tighter agreement in the full ladder"
+convergence.scaling_study:
+  source: "Self-convergence (Roache 1998) of the bench cut's mean cutting resistance across the rungs of coupling.scaling (same cut, same window, radius halved per rung)"
+  compare: value
+  rel_tol: 0.25
+  unit: N
+  why_tolerance: "25%, as for the blade ladder; the rungs' windows are short, so the mean is noisy"
 
 # ---------------------------------------------------------------- 6. the coupled bench
 coupled.energy_balance:
   source: "Work-energy theorem for the front end as an open system (mechanism.energy): W_winch + W_load = Delta(KE + PE) - integral(flux) dt"
   compare: value
-  rel_tol: 0.05
+  rel_tol: 0.01
   unit: J
-  why_tolerance: "5%: the integrals are trapezoidal sums over the recorded output rows"
+  why_tolerance: "1%: the integrals are trapezoidal sums over the recorded output rows"
 coupled.bed_energy:
   source: "DEM energy conservation: work done on the bed by the bucket = Delta(KE + PE) of the discs + energy dissipated in contacts (damping, friction)"
   compare: value
   rel_tol: 0.05
   unit: J
   why_tolerance: "5%, sampling of the output rows"
+coupled.bed_packing:
+  source: "As granular.packing_fraction: between frictional random loose jamming of discs (~0.77; Shundyak, van Hecke & van Saarloos, PRE 75, 010301, 2007) and hexagonal packing 0.9069; frictionless random close packing 0.82-0.84 (Berryman 1983; O'Hern et al. 2003)"
+  compare: range
+  range: [0.77, 0.9069]
+  unit: "-"
+  why_tolerance: "physical bounds for a settled frictional disc bed"
 coupled.carry_support:
   source: "Static equilibrium of bucket, rigging and payload hanging on the ropes: -(F54y + F56y) = (m_bucket + m_payload) g"
   compare: value

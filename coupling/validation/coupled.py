@@ -9,8 +9,8 @@ bucket with rigging from ``mech.energy`` evaluated on the recorded state, and th
 term.  The winch work is thus compared with the potential-energy rise of the bucket (front-end term)
 plus the work done on the bed; the bed turns that work into the payload's potential energy, kinetic
 energy and dissipation (contact damping and friction).  When the run records the DEM's energy
-accounting (columns ``bed_dissipated_J``, ``bed_potential_J``, ``bed_kinetic_J``), the work on the
-bed is also checked against it.
+accounting (columns ``bed_dissipated_J``, ``bed_potential_J``, ``bed_kinetic_J``, optionally
+``bed_elastic_J``), the work on the bed is also checked against it.
 
 Carrying: while the bucket holds its payload clear of the bed (teeth force small, payload near its
 maximum), the ropes hold bucket, rigging and payload: vertical rope support on link 5,
@@ -45,7 +45,8 @@ def _coupled_run(ctx: Context) -> tuple[Path, Path, list[str]]:
         return Path(given), cfg, overrides
     if not cfg.is_file():
         raise FileNotFoundError(f"coupled config {cfg} not found (issue 4 provides it)")
-    out = ctx.work_dir / f"coupled_{cfg.stem}"
+    # quick: scratch space; full: kept under runs/ (git-ignored) so the report's run can be inspected
+    out = (ctx.work_dir if ctx.quick else REPO / "runs" / "validation") / f"coupled_{cfg.stem}"
     from coupling import run as crun
 
     argv = [str(cfg), "--out", str(out), "--quiet"] + sum((["--set", s] for s in overrides), [])
@@ -68,6 +69,7 @@ def _model_for(cfg_path: Path, overrides: list[str]):
     ("coupled.energy_balance", "Winch work vs front-end energy rise plus work done on the bed"),
     ("coupled.bed_energy", "Work done on the bed vs its potential + kinetic energy rise + dissipation"),
     ("coupled.carry_support", "Vertical rope support vs bucket + payload weight while carrying"),
+    ("coupled.bed_packing", "Packing fraction of the coupled run's settled bed (bed_initial.npz)"),
 ])
 def bench(ctx: Context) -> dict[str, Measured]:
     import mechanism as mech
@@ -80,7 +82,8 @@ def bench(ctx: Context) -> dict[str, Measured]:
          "omega4_rad_s", "omega5_rad_s", "omega6_rad_s", "cutting_resistance_N")
     model = _model_for(cfg_path, overrides)
     t = ts["t_s"]
-    run = {"run": str(run_dir), "config": cfg_path.name, "n_discs": summary.get("n_discs"),
+    shown = run_dir.relative_to(REPO) if run_dir.is_relative_to(REPO) else run_dir.name
+    run = {"run": str(shown), "config": cfg_path.name, "n_discs": summary.get("n_discs"),
            "disc_radius_m": summary.get("disc_radius_m"), "simulated_time_s": summary.get("simulated_time_s"),
            "rows": int(t.size)}
     out: dict[str, Measured] = {}
@@ -110,7 +113,8 @@ def bench(ctx: Context) -> dict[str, Measured]:
     # ---- the bed's own balance, if the run recorded the DEM's energy accounting
     bed_cols = ("bed_dissipated_J", "bed_potential_J", "bed_kinetic_J")
     if all(c in ts for c in bed_cols):
-        d_bed = sum(float(ts[c][-1] - ts[c][0]) for c in bed_cols)
+        cols = bed_cols + (("bed_elastic_J",) if "bed_elastic_J" in ts else ())
+        d_bed = sum(float(ts[c][-1] - ts[c][0]) for c in cols)
         out["coupled.bed_energy"] = Measured(-W_load, dict(run, bed_energy_rise_plus_dissipation_J=d_bed),
                                              reference_value=d_bed)
     else:
@@ -154,4 +158,32 @@ def bench(ctx: Context) -> dict[str, Measured]:
             None, dict(run, max_payload_kg=float(np.nanmax(pk))), figures=[path],
             note="the run never carries: no rows with payload >= 80% of its maximum and the teeth force "
                  "<= 5% of its peak.")
+    out["coupled.bed_packing"] = _bed_packing(run_dir, run, ctx)
     return out
+
+
+def _bed_packing(run_dir: Path, run: dict, ctx: Context):
+    """Solid area fraction of the run's settled bed, away from its walls, floor and surface."""
+    from .dem import area_fraction, surface_height
+
+    f = run_dir / "bed_initial.npz"
+    if not f.is_file():
+        return FileNotFoundError(f"{f} not found: the run did not write its initial bed")
+    with np.load(f) as z:
+        pos, rad = np.asarray(z["x_m"], float), np.asarray(z["radius_m"], float)
+    r = float(np.mean(rad))
+    x0, x1 = float(np.min(pos[:, 0] - rad)), float(np.max(pos[:, 0] + rad))
+    y0 = float(np.min(pos[:, 1] - rad))
+    _, top = surface_height(pos, rad, x0 + 4 * r, x1 - 4 * r, 3.0 * r)
+    surf = float(np.nanmedian(top))
+    box = (x0 + 4 * r, x1 - 4 * r, y0 + 4 * r, surf - 4 * r)
+    phi = area_fraction(pos, rad, box, n_side=500)
+    fig, ax = plotting.new(size=(9, 2.8))
+    ax[0, 0].scatter(pos[:, 0], pos[:, 1], s=0.2, c="tab:brown")
+    ax[0, 0].add_patch(__import__("matplotlib").patches.Rectangle(
+        (box[0], box[2]), box[1] - box[0], box[3] - box[2], fill=False, ec="k"))
+    ax[0, 0].set_aspect("equal")
+    ax[0, 0].set_title(f"coupled run's bed: {len(rad)} discs, area fraction {phi:.3f} in the box", fontsize=9)
+    path = plotting.save(fig, ctx.fig_dir / "coupled_bed_packing.png")
+    return Measured(phi, dict(run, n_discs=int(len(rad)), r_mean_m=r, window_m=[round(b, 3) for b in box]),
+                    figures=[path])

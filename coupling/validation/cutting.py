@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from . import plotting
-from .dem import G, Material, area_fraction, kinetic_energy, surface_height, td
+from .dem import G, Material, area_fraction, surface_height, td
 from .report import Measured
 from .runner import Context, case_group
 

@@ -102,22 +102,28 @@ def repose(ctx: Context) -> dict[str, Measured]:
     r_mean, width, height = _heap_size(ctx.quick)
     out, angles = {}, {}
     fig, ax = plotting.new(len(HEAPS), 1, size=(9, 2.6 * len(HEAPS)))
+    seeds = (3,) if ctx.quick else (3, 4)          # the full run averages two heaps per material
     for i, (key, mu_r) in enumerate(HEAPS):
         mat = _heap_material(mu_r)
-        r = repose_test(mat, r_mean, width, height)
-        angles[mu_r] = r["angle_deg"]
+        heaps = [repose_test(mat, r_mean, width, height, seed=sd) for sd in seeds]
+        r = heaps[0]
+        each = [h["angle_deg"] for h in heaps]
+        angles[mu_r] = float(np.mean(each))
         a = ax[i, 0]
         a.scatter(r["pos"][:, 0], r["pos"][:, 1], s=1.5, c="tab:brown")
         xs = r["xc"][r["sel"]]
         a.plot(xs, np.polyval(r["fit"], xs), "k-", lw=1.5, label=f"fit: {r['angle_deg']:.1f} deg")
         a.set_aspect("equal")
         a.set_xlim(0, float(np.nanmax(r["xc"][np.isfinite(r["top"])])) + 0.02)
-        a.set_title(f"mu = {mat.friction}, mu_r = {mu_r}", fontsize=9)
+        a.set_title(f"mu = {mat.friction}, mu_r = {mu_r} (seed {seeds[0]})", fontsize=9)
         a.legend(loc="upper right", fontsize=8)
         run = dict(mat.as_run(), n_discs=r["n"], r_mean_m=r_mean, radius_spread=0.2,
                    column_width_m=width, column_height_m=height, gate_lift_m_s=0.2, dt_s=r["dt"],
-                   floor="sawtooth, teeth r_mean high", fit="free surface, 15-85% of heap height")
-        out[key] = Measured(r["angle_deg"], run)
+                   floor="sawtooth, teeth r_mean high", fit="free surface, 15-85% of heap height",
+                   heaps=len(seeds))
+        note = "" if len(seeds) == 1 else ("mean of heaps with seeds " + ", ".join(map(str, seeds)) + ": "
+                                          + ", ".join(f"{x:.1f}" for x in each) + " deg")
+        out[key] = Measured(angles[mu_r], run, note=note)
     path = plotting.save(fig, ctx.fig_dir / "granular_repose.png")
     ctx.shared["repose_deg"] = {"no_rolling": angles[0.0], "bench": angles[0.05], "rolling": angles[0.2]}
     for m in out.values():

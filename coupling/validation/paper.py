@@ -102,7 +102,7 @@ def paper_runs(ctx: Context) -> dict[str, Measured]:
     runC = {"command": f"{cmd} {' '.join(phys)}", "mode": sC.get("mode"), "theta5": sC.get("theta5_mode"),
             "integration": sC.get("integration_method"), "duration_s": float(C["t_s"][-1] - C["t_s"][0]),
             "load": "McKyes at the teeth + payload weight", "final_payload_m3": sC.get("final_payload_m3")}
-    figs = _figures(A, C, ctx.fig_dir)
+    figs = _figures(A, B, C, ctx.fig_dir)
     res: dict[str, Measured] = {}
     t = A["t_s"]
     res["paper.closure_error"] = Measured(
@@ -114,7 +114,7 @@ def paper_runs(ctx: Context) -> dict[str, Measured]:
 
     for key, col in (("paper.alpha4", "alpha4_rad_s2"), ("paper.alpha6", "alpha6_rad_s2")):
         a, a_spin = B[col], A[col]
-        res[key] = Measured(float(np.nanmedian(a)), runB, figures=[figs["fig6"]],
+        res[key] = Measured(float(np.nanmedian(a)), runB, figures=[figs["fig6_held"], figs["fig6"]],
                             note=f"Median over the held-attitude run; band {np.nanmin(a):.3g} to "
                                  f"{np.nanmax(a):.3g} rad/s^2. With Table 1's rigging spin (alpha5 = 0.05 "
                                  f"rad/s^2, 10 rad in 20 s) the band is {np.nanmin(a_spin):.3g} to "
@@ -151,11 +151,12 @@ def paper_runs(ctx: Context) -> dict[str, Measured]:
     load_note = ("Physical run (C): Table 1 prescribes a rigging spin that would drive the teeth through the "
                  "bank, so the force peaks come from the winch-driven dig with the analytic McKyes load, not "
                  "from the paper's DEM; the histories differ in shape.")
-    res["paper.cutting_peak"] = Measured(c_pk, runC, figures=[figs["fig9"]],
+    res["paper.cutting_peak"] = Measured(c_pk, runC, figures=[figs["fig9"], figs["fig7"]],
                                          note=load_note + " The paper's abstract gives 200 kN for cutting and "
                                               "100 kN for drag; its body (used here) gives the reverse.")
     res["paper.cutting_peak_time"] = Measured(c_t, runC, figures=[figs["fig9"]])
-    res["paper.drag_peak"] = Measured(d_pk, runC, figures=[figs["fig10"]], note=load_note)
+    res["paper.drag_peak"] = Measured(d_pk, runC, figures=[figs["fig10"], figs["fig13"], figs["fig11"]],
+                                      note=load_note)
     res["paper.drag_peak_time"] = Measured(d_t, runC, figures=[figs["fig10"]])
     res["paper.hoist_peak"] = Measured(
         h_pk, runC, figures=[figs["fig10"], figs["fig12"]],
@@ -171,10 +172,21 @@ def paper_runs(ctx: Context) -> dict[str, Measured]:
     return res
 
 
-def _figures(A: dict, C: dict, fig_dir: Path) -> dict[str, str]:
-    """Figures in the manner of the paper's Figs. 4 and 6-8 (Table 1 run A) and 9-13 (physical run C);
-    only columns that exist are drawn."""
+def _figures(A: dict, B: dict, C: dict, fig_dir: Path) -> dict[str, str]:
+    """Figures in the manner of the paper's Figs. 4 and 6-8 (Table 1 run A; Fig. 6 also for the
+    held-attitude run B, with the paper's bands) and 9-13 (physical run C); only columns that exist
+    are drawn."""
     figs = {}
+    fig, ax = plotting.new(2, 1, size=(6.4, 5.4), sharex=True)
+    for a, col, band in ((ax[0, 0], "alpha4_rad_s2", (1.06e-3, 1.08e-3)), (ax[1, 0], "alpha6_rad_s2", (-1.3e-3, -0.75e-3))):
+        a.plot(B["t_s"], B[col], label=f"{col}, attitude held (run B)")
+        a.axhspan(*band, color="tab:red", alpha=0.2, label="paper, Fig. 6")
+        a.set_ylabel(col.replace("_rad_s2", " [rad/s^2]"))
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    ax[1, 0].set_xlabel("t [s]")
+    ax[0, 0].set_title("Rope angular accelerations with the rigging attitude held vs the paper", fontsize=10)
+    figs["fig6_held"] = plotting.save(fig, fig_dir / "paper_fig6_held.png")
 
     def panel(key, title, ts, groups):
         t = ts["t_s"]

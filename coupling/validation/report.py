@@ -177,7 +177,8 @@ def evaluate(case_id: str, title: str, family: str, m: Measured,
         ref.why_tolerance
     if r.measured is None or not math.isfinite(r.measured):
         r.status = FAIL
-        r.message = f"measured value is {r.measured!r}"
+        r.message = ("not measured (see the note)" if r.measured is None
+                     else f"measured value is {r.measured!r}")
         return r
     x = r.measured
     if ref.compare == "range":
@@ -258,8 +259,16 @@ def _jsonable(x):
     return x
 
 
-def write_json(path: Path, results: list[CaseResult], header: dict) -> None:
-    doc = {"header": header, "cases": [asdict(r) for r in results]}
+def write_json(path: Path, results: list[CaseResult], header: dict, base: Path | None = None) -> None:
+    """results.json: the header and every case; figure paths relative to ``base`` (the report's
+    folder) when given, so the folder can be moved or committed as a whole."""
+    cases = []
+    for r in results:
+        d = asdict(r)
+        if base is not None:
+            d["figures"] = [os.path.relpath(Path(f), base) for f in r.figures]
+        cases.append(d)
+    doc = {"header": header, "cases": cases}
     atomic_write_text(path, json.dumps(_jsonable(doc), indent=2) + "\n")
 
 
@@ -297,6 +306,12 @@ def markdown(results: list[CaseResult], header: dict, figure_base: Path, report_
              "reference with a cited source; a missing reference or a case that raises counts as a "
              "failure. References, sources and tolerances: `configs/validation/references.yaml`.")
     L.append("")
+    L.append("Rerun: `python -m coupling.validate` (full sizes; writes this file and `docs/validation/`), "
+             "`--quick` (reduced sizes, as in `tests/test_validate.py`), `--cases PREFIX ...` (some cases), "
+             "`--scaling-csv runs/scaling/scaling.csv` (case 5 from the scaling study), "
+             "`--coupled-run DIR` (case 6 from an existing `coupling.run` folder). Exit status 1 when any "
+             "case does not pass.")
+    L.append("")
     fam_titles = header.get("families", {})
     L.append("| id | case | measured | reference | difference | tolerance | status |")
     L.append("|---|---|---|---|---|---|---|")
@@ -308,6 +323,7 @@ def markdown(results: list[CaseResult], header: dict, figure_base: Path, report_
                  f"{_cell(r.reference or '-')} | {diff} | {_cell(r.tolerance or '-')} | {status} |")
     L.append("")
     fam = None
+    shown: set[str] = set()
     for r in results:
         if r.family != fam:
             fam = r.family
@@ -332,8 +348,14 @@ def markdown(results: list[CaseResult], header: dict, figure_base: Path, report_
             L.append(f"- Message: `{_cell(r.message)}`")
         if r.note:
             L.append(f"- Note: {r.note}")
-        for fpath in r.figures:
+        new, again = [], []
+        for fpath in r.figures:                  # each figure is drawn once, then linked
             rel = os.path.relpath(Path(fpath), report_dir)
+            (again if rel in shown else new).append(rel)
+            shown.add(rel)
+        if again:
+            L.append("- Figures (shown above): " + ", ".join(f"[{Path(x).name}]({x})" for x in again))
+        for rel in new:
             L.append("")
             L.append(f"![{r.id}]({rel})")
         L.append("")
