@@ -1,7 +1,7 @@
 # A full 20 s dig of the MARION 7620 through a DEM bed: python -m coupling.run configs/marion7620_dig.yaml --gif
 # The prescribed rope speeds (Table 1 accelerations, drag 0.8 -> 1.4 m/s haul-in, hoist 0.4 -> 0.6 m/s
 # pay-out) take the tooth tip ~22 m toward the machine: down ~1.1 m into the bank over the first
-# 10 s, then back up to the surface by 20 s. ~12k discs of r = 40 mm; about 10 minutes on 2 cores.
+# 10 s, then back up to the surface by 20 s. ~14k discs of r = 40 mm; ~15 minutes on 2 shared cores.
 run:
   duration_s: 20.0
   output_interval_s: 0.05
@@ -20,7 +20,7 @@ bed:
   disc_radius_m: 0.04
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0
-  length_m: 30.0
+  length_m: 34.0                   # 5.6 m behind the tip, 22 m of drag and ~6 m for the heap ahead of the bucket
   depth_m: 2.5
   behind_teeth_m: 5.6
   surface_gap_m: 0.06

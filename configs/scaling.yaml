@@ -7,17 +7,15 @@ keys:                               # where the study's values go in the coupled
   disc_radius: bed.disc_radius_m
   duration: run.duration_s
   arch: run.arch
-duration_s: 0.3                     # simulated window per rung [s]: the teeth reach the bed
-                                    # ~0.1-0.2 s in, so the end of the window is cutting
+duration_s: 0.6                     # simulated window per rung [s]: the teeth reach the bed
+                                    # ~0.4 s in (configs/bench.yaml), the rest is cutting
 timeout_s: 5400                     # a rung still running after this is killed, recorded as timeout
 set:                                # the same for every rung: timing, not pictures
   output.plots: false
   output.gif: false
   output.vtk_interval_s: null
   checkpoint.interval_s: null
-  bed.surface_gap_m: 0.06           # bench's 0.03 m: the settled bed of 12.5 mm discs stands
-                                    # ~0.04 m higher and overlaps the bucket at t = 0
 ladder:
-  halvings: 3                       # radius r0, r0/2, r0/4, r0/8 with r0 = 25 mm from bench.yaml:
-                                    # in 2-D ~4x the discs per halving (~16k, 64k, 256k, ~1M)
+  halvings: 3                       # radius r0, r0/2, r0/4, r0/8 with r0 = 30 mm from bench.yaml:
+                                    # in 2-D ~4x the discs per halving (~16k, 65k, 262k, ~1M)
 fit_min_n_discs: 50000              # the cost exponent is fitted from ~60k discs up (issue 5)

@@ -28,11 +28,12 @@ import numpy as np
 
 log = logging.getLogger("coupling.bed")
 
-BED_FORMAT = 2          # bump when the generator changes, so old caches are not reused
+BED_FORMAT = 3          # bump when the generator changes, so old caches are not reused
 # Settled depth / filled depth of this generator's lattice (radius spread 0-0.2), measured on
 # generated beds (0.84 at r = 0.08 m and 7 rows, 0.88 at r = 0.03 m and 60 rows); used only to aim the
 # settled surface at the requested height, the real surface is measured and reported.
 SETTLED_OVER_FILLED = 0.87
+APRON_M = 2.5           # floor length beyond each end wall (m)
 
 
 @dataclass(frozen=True)
@@ -115,9 +116,9 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
     else:
         x_min = tip_x_m - b.behind_teeth_m
         x_max = x_min + b.length_m
-    # DEM domain: the bed box, with room above for the bucket and what it carries
-    domain = ((float(x_min - 2.0), float(floor - 1.0)),
-              (float(x_max + 2.0), float(surface + b.headroom_m)))
+    # DEM domain: the bed box and its floor aprons, with room above for the bucket and its load
+    domain = ((float(x_min - APRON_M - 0.5), float(floor - 1.0)),
+              (float(x_max + APRON_M + 0.5), float(surface + b.headroom_m)))
     return BedSpec(x_min_m=float(x_min), x_max_m=float(x_max), floor_y_m=float(floor),
                    fill_height_m=float(fill), wall_height_m=float(fill + 0.5),
                    radius_m=b.disc_radius_m, radius_spread=b.radius_spread,
@@ -159,10 +160,11 @@ def lattice(spec: BedSpec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def bed_walls(spec: BedSpec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """Floor and the two end walls, as (a, b) segment end points."""
+    """Floor (with an apron beyond each end wall, catching what the bucket spills over them)
+    and the two end walls, as (a, b) segment end points."""
     x0, x1, y0 = spec.x_min_m, spec.x_max_m, spec.floor_y_m
     y1 = y0 + spec.wall_height_m
-    return [((x0, y0), (x1, y0)), ((x0, y0), (x0, y1)), ((x1, y0), (x1, y1))]
+    return [((x0 - APRON_M, y0), (x1 + APRON_M, y0)), ((x0, y0), (x0, y1)), ((x1, y0), (x1, y1))]
 
 
 def make_law(td, spec: BedSpec):

@@ -218,6 +218,8 @@ class LoopCounters:
     t_s: float = 0.0
     hoist_energy_J: float = 0.0     # integral of max(hoist_power_W, 0) dt: energy the winch spends
     drag_energy_J: float = 0.0
+    hoist_net_energy_J: float = 0.0  # integral of hoist_power_W dt (paying out under load: negative)
+    drag_net_energy_J: float = 0.0
     cutting_impulse_Ns: float = 0.0  # integral of |F_teeth| dt
     engaged_time_s: float = 0.0      # time with |F_teeth| > 0
     # wall-clock split (not part of the physics; kept across a resume)
@@ -285,8 +287,11 @@ class CoupledLoop:
             c.mech_steps += 1
             c.t_s += k * dt
             h = k * dt
-            c.hoist_energy_J += max(float(row.get("hoist_power_W", 0.0)), 0.0) * h
-            c.drag_energy_J += max(float(row.get("drag_power_W", 0.0)), 0.0) * h
+            p_h, p_d = float(row.get("hoist_power_W", 0.0)), float(row.get("drag_power_W", 0.0))
+            c.hoist_energy_J += max(p_h, 0.0) * h
+            c.drag_energy_J += max(p_d, 0.0) * h
+            c.hoist_net_energy_J += p_h * h
+            c.drag_net_energy_J += p_d * h
             f_cut = math.hypot(w.teeth_fx_N, w.teeth_fy_N)
             c.cutting_impulse_Ns += f_cut * h
             if f_cut > 0.0:

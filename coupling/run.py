@@ -555,6 +555,8 @@ class CoupledRun:
             "bed_bulk_density_kg_m3": bulk,
             "hoist_energy_J": c.hoist_energy_J,
             "drag_energy_J": c.drag_energy_J,
+            "hoist_net_energy_J": c.hoist_net_energy_J,
+            "drag_net_energy_J": c.drag_net_energy_J,
             "specific_energy_kWh_per_bcm": (energy / J_PER_KWH / bank_m3) if bank_m3 > 0 else None,
             "mean_cutting_resistance_N": (c.cutting_impulse_Ns / c.engaged_time_s
                                           if c.engaged_time_s > 0 else 0.0),

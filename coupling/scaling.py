@@ -600,7 +600,9 @@ def analyse(rows: Sequence[dict], fit_min_n_discs: int = 0) -> dict:
         out["cost_exponent_all_rungs"] = fit_power_law([n for n, _ in every], [c for _, c in every])[0]
     except ValueError:
         out["cost_exponent_all_rungs"] = None
-    mem = [(_num(r["n_discs"]), _num(r.get("peak_rss_MiB"))) for r in ok]
+    # memory against N over every successful rung (fit_min_n_discs is about timing)
+    mem = [(_num(r["n_discs"]), _num(r.get("peak_rss_MiB"))) for r in rows
+           if r["status"] == "ok" and _num(r.get("n_discs"))]
     mem = [(n, m) for n, m in mem if m is not None]
     try:
         slope, icpt = fit_line([n for n, _ in mem], [m * _MiB for _, m in mem])
@@ -727,6 +729,12 @@ def run_study(study: Study, out_dir: Path, rungs: Sequence[Rung], *, quiet: bool
             try:
                 res = run_child(argv, log_path=out_dir / "logs" / f"{rung.name}.log",
                                 timeout_s=rung.timeout_s, env=child_env(), on_tick=tick)
+            except KeyboardInterrupt:  # the child is already ended: keep what was measured
+                row = rung_row(rung, None, None, fixed_rss)
+                row["status"], row["error"] = "interrupted", "the study was stopped during this rung"
+                rows.append(row)
+                write_outputs()
+                raise
             finally:
                 bar.close()
             row = rung_row(rung, res, None if res.timed_out else read_summary(run_dir), fixed_rss)
@@ -748,6 +756,29 @@ def run_study(study: Study, out_dir: Path, rungs: Sequence[Rung], *, quiet: bool
     return rows
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+class _stop_on_sigterm:
+    """``with _stop_on_sigterm():`` SIGTERM (kill, a batch system's stop) unwinds like Ctrl-C, so
+    the running child's process group is ended too instead of being left without its parent.
+    The previous handler is put back on exit (``main`` may be called from a test process)."""
+
+    def __enter__(self):
+        import threading
+
+        self.prev = None
+        if threading.current_thread() is threading.main_thread():
+            self.prev = signal.signal(signal.SIGTERM, _raise_interrupt)
+        return self
+
+    def __exit__(self, *exc):
+        if self.prev is not None:
+            signal.signal(signal.SIGTERM, self.prev)
+        return False
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m coupling.scaling",
                                 description="Run the coupled cut at a ladder of disc radii.")
@@ -762,19 +793,20 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point: 0 when every rung succeeded, 1 when some failed, 2 on a bad config."""
     args = build_parser().parse_args(argv)
-    try:
-        study = load_study(Path(args.config), arch=args.arch)
-        rungs = select_rungs(study.rungs, args.rungs)
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_CONFIG
-    out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
-    rows = run_study(study, out, rungs, quiet=args.quiet)
-    failed = [r["rung"] for r in rows if r["status"] != "ok"]
-    if not args.quiet:
-        print(f"wrote {out / 'scaling.csv'}, {out / 'scaling.png'}, {out / 'summary.json'}"
-              + (f"; failed rungs: {', '.join(failed)}" if failed else ""), file=sys.stderr)
-    return 1 if failed else 0
+    with _stop_on_sigterm():
+        try:
+            study = load_study(Path(args.config), arch=args.arch)
+            rungs = select_rungs(study.rungs, args.rungs)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_CONFIG
+        out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
+        rows = run_study(study, out, rungs, quiet=args.quiet)
+        failed = [r["rung"] for r in rows if r["status"] != "ok"]
+        if not args.quiet:
+            print(f"wrote {out / 'scaling.csv'}, {out / 'scaling.png'}, {out / 'summary.json'}"
+                  + (f"; failed rungs: {', '.join(failed)}" if failed else ""), file=sys.stderr)
+        return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -46,7 +46,8 @@ from pydantic import Field, ValidationError, model_validator
 from .scaling import (DEFAULT_RUN_COMMAND, EXIT_BAD_CONFIG, ConfigError, Scalar, SetValue, _Frozen,
                       atomic_write_csv, child_env, expand_command, failure_reason,
                       format_validation_error, is_complete, kill_live_children,
-                      load_yaml_mapping, lookup, read_summary, resolve_beside, run_child, set_args)
+                      load_yaml_mapping, lookup, read_summary, resolve_beside, run_child, set_args,
+                      _stop_on_sigterm)
 
 DEFAULT_RESPONSES = (
     "fill_time_s", "final_payload_kg", "specific_energy_kWh_per_bcm",
@@ -528,28 +529,29 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point: 0 when every run succeeded, 1 when some failed, 2 on a bad config."""
     args = build_parser().parse_args(argv)
-    try:
-        sweep = load_sweep(Path(args.config))
-        for name in ("workers", "threads_per_run"):
-            v = getattr(args, name)
-            if v is not None and v < 1:
-                raise ConfigError(f"--{name.replace('_', '-')}: must be >= 1, got {v}")
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_CONFIG
-    out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
-    t0 = time.perf_counter()
-    try:
-        rows = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                         threads_per_run=args.threads_per_run, quiet=args.quiet)
-    except ConfigError as exc:  # the scheduler cannot be reached
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_CONFIG
-    bad = [r["run_id"] for r in rows if r["status"] != "ok"]
-    if not args.quiet:
-        print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} in {time.perf_counter() - t0:.1f} s"
-              + (f"; {len(bad)} runs not ok: {', '.join(bad)}" if bad else ""), file=sys.stderr)
-    return 1 if bad else 0
+    with _stop_on_sigterm():
+        try:
+            sweep = load_sweep(Path(args.config))
+            for name in ("workers", "threads_per_run"):
+                v = getattr(args, name)
+                if v is not None and v < 1:
+                    raise ConfigError(f"--{name.replace('_', '-')}: must be >= 1, got {v}")
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_CONFIG
+        out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
+        t0 = time.perf_counter()
+        try:
+            rows = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+                             threads_per_run=args.threads_per_run, quiet=args.quiet)
+        except ConfigError as exc:  # the scheduler cannot be reached
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_CONFIG
+        bad = [r["run_id"] for r in rows if r["status"] != "ok"]
+        if not args.quiet:
+            print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} in {time.perf_counter() - t0:.1f} s"
+                  + (f"; {len(bad)} runs not ok: {', '.join(bad)}" if bad else ""), file=sys.stderr)
+        return 1 if bad else 0
 
 
 if __name__ == "__main__":

@@ -141,6 +141,10 @@ def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypa
     assert h_full == h_res and full.shape == res.shape
     np.testing.assert_allclose(res, full, rtol=1e-9, atol=1e-6)
     assert np.array_equal(res[:, h_res.index("payload_discs")], full[:, h_full.index("payload_discs")])
+    # the final DEM state (positions, velocities, contact forces of every disc) is the same too
+    if (smoke_run / "vtk").is_dir():
+        last = sorted((smoke_run / "vtk").glob("discs_*"))[-1]
+        assert (out / "vtk" / last.name).read_bytes() == last.read_bytes()
     s_full = json.loads((smoke_run / "summary.json").read_text())
     s_res = json.loads((out / "summary.json").read_text())
     for k in ("substeps", "simulated_time_s", "final_payload_kg", "peak_cutting_resistance_N",

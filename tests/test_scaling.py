@@ -52,6 +52,9 @@ FAKE_RUN = textwrap.dedent('''
     if not r > 0: refuse("bed.disc_radius_m", r, "> 0")
     if not T > 0: refuse("run.duration_s", T, "> 0")
     n = int(cfg["bed"]["area_m2"] * 0.8 / (math.pi * r * r))
+    if cfg["fake"].get("pid_file"):
+        open(cfg["fake"]["pid_file"], "w").write(str(os.getpid()))
+        time.sleep(cfg["fake"].get("sleep_s", 0.0))
     ballast = b"\\x01" * (n * cfg["fake"]["bytes_per_disc"])   # resident: every byte written
     time.sleep(0.5)                                                # "running": memory is polled
     dt = 0.05 * r
@@ -208,6 +211,37 @@ def test_bad_config_exit_2_names_key(tmp_path, capsys, bad, key):
     assert scaling.main([str(path), "--out", str(tmp_path / "o")]) == 2
     assert key in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_sigterm_to_the_study_ends_the_running_rung(fake_study, tmp_path):
+    import signal
+    import subprocess
+
+    pid_file = tmp_path / "rung.pid"
+    study = yaml.safe_load(fake_study.read_text())
+    study["ladder"]["rungs"] = [{"name": "slow", "disc_radius_m": 0.02,
+                                 "set": {"fake.pid_file": str(pid_file), "fake.sleep_s": 60}}]
+    path = _write(tmp_path / "slow.yaml", study)
+    proc = subprocess.Popen([sys.executable, "-m", "coupling.scaling", str(path), "--out",
+                             str(tmp_path / "o"), "--quiet"], cwd=REPO)
+    deadline = time.monotonic() + 60
+    while not (pid_file.exists() and pid_file.read_text()):
+        assert time.monotonic() < deadline and proc.poll() is None, "the rung never started"
+        time.sleep(0.05)
+    rung_pid = int(pid_file.read_text())
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) != 0
+    _, rows = _read_csv(tmp_path / "o" / "scaling.csv")  # the stopped rung is on record
+    assert [(r["rung"], r["status"]) for r in rows] == [("slow", "interrupted")]
+    deadline = time.monotonic() + 10
+    while True:
+        try:
+            if psutil.Process(rung_pid).status() == psutil.STATUS_ZOMBIE:
+                break
+        except psutil.NoSuchProcess:
+            break
+        assert time.monotonic() < deadline, f"rung {rung_pid} outlived the study"
+        time.sleep(0.05)
 
 
 def test_run_child_timeout_kills_process_group(tmp_path):

@@ -52,8 +52,14 @@ def _coupled_run(ctx: Context) -> tuple[Path, Path, list[str]]:
     argv = [str(cfg), "--out", str(out), "--quiet"] + sum((["--set", s] for s in overrides), [])
     ctx.log("[validate]   coupling.run.main(" + " ".join(argv) + ")")
     rc = crun.main(argv)
-    if rc != 0 or not (out / "summary.json").is_file():
-        raise RuntimeError(f"coupling.run exited {rc} for {cfg}; no summary.json in {out}")
+    summary = out / "summary.json"
+    if rc != 0 or not summary.is_file():
+        why = ""
+        if summary.is_file():
+            s = read_json(summary)
+            why = f": status {s.get('status')!r}, {s.get('error') or s.get('message') or ''}"
+        raise RuntimeError(f"coupling.run exited {rc} for {cfg.name} (run folder {out.name})"
+                           + (why or "; no summary.json written"))
     return out, cfg, overrides
 
 
@@ -103,9 +109,13 @@ def bench(ctx: Context) -> dict[str, Measured]:
     E, flux = np.asarray(E), np.asarray(flux)
     dE = float(E[-1] - E[0])
     rhs = dE - _trapz(flux, t) - W_load                   # = winch work if energy is conserved, J
+    extra = {}
+    if "hoist_net_energy_J" in summary and "drag_net_energy_J" in summary:
+        # the run's own per-substep integral of the winch powers (no holding torque)
+        extra["winch_net_energy_per_substep_J"] = summary["hoist_net_energy_J"] + summary["drag_net_energy_J"]
     out["coupled.energy_balance"] = Measured(
         W_winch, dict(run, front_end_energy_rise_J=dE, work_on_bed_J=-W_load,
-                      rope_flux_J=_trapz(flux, t)),
+                      rope_flux_J=_trapz(flux, t), **extra),
         reference_value=rhs,
         note="rows are sampled at the output interval, so the trapezoidal integrals carry a sampling "
              "error that shrinks with the output interval.")
