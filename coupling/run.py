@@ -275,7 +275,8 @@ class CoupledRun:
         return np.concatenate([walls, bucket])
 
     def _rope_lines(self, pose: Pose):
-        """Hoist rope (boom point -> hoist hitch H) and drag rope (fairlead -> drag hitch D).
+        """Hoist rope (boom point -> hoist hitch H), drag rope (fairlead -> drag hitch D) and the
+        rigging link R5 (D -> H) that carries the bucket.
 
         The R5 frame has its origin at D, u along R5 (D -> H); the bucket frame sits at
         ``bucket.origin_local_m`` in it, turned by ``bucket.angle_offset_deg``."""
@@ -285,7 +286,7 @@ class CoupledRun:
         ox, oy = m.cfg.bucket.origin_local_m
         d = np.array([pose.x_m - (c * ox - s * oy), pose.y_m - (s * ox + c * oy)])
         h = d + m.r5_m * np.array([c, s])
-        return [(np.asarray(m.boom_point_m, float), h), (np.asarray(m.fairlead_m, float), d)]
+        return [(np.asarray(m.boom_point_m, float), h), (np.asarray(m.fairlead_m, float), d), (d, h)]
 
     def _contact_force(self):
         return self.sim.contact_force_magnitudes()

@@ -224,7 +224,7 @@ class KillRunsOnClose(WorkerPlugin):
     the coupled runs it started instead of leaving them running without a parent."""
     name = "coupling-sweep-kill-runs"
 
-    def setup(self, worker):  # noqa: D401 - WorkerPlugin protocol
+    def setup(self, worker):
         _kill_children_at_exit()
 
     def teardown(self, worker):
