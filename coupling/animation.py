@@ -314,6 +314,10 @@ class _FrameStore:
         if self.dir is not None:
             self._unlink_except(set())
             (self.dir / self.META).unlink(missing_ok=True)
+            try:
+                self.dir.rmdir()            # the spool folder itself, when nothing else is in it
+            except OSError:
+                pass
 
 
 class GifRecorder:
@@ -401,7 +405,10 @@ class GifRecorder:
                 self.every_s = float(st.every_s)
             self._n_accepted = len(st)
             if st.entries:
-                self._next_t = float(st.entries[-1][1]) + self.every_s
+                # replay the frame clock over the kept frames, so the next frame falls on the same
+                # grid t_first + k every_s as in an uninterrupted run (not last frame + every_s)
+                for e in st.entries:
+                    self._advance_clock(float(e[1]))
                 if self._fixed_range is None:
                     self._vrange = [float(st.entries[-1][2]), float(st.entries[-1][3])]
         self._queue: queue.Queue | None = None

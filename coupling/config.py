@@ -135,6 +135,8 @@ class OutputSection(_Section):
     gif_every_s: float = Field(0.05, gt=0.0, le=10.0, description="simulated time between GIF frames")
     gif_width_px: int = Field(640, ge=64, le=4096)
     gif_colour: Literal["speed", "contact_force"] = "speed"
+    bed_energy: bool = Field(True, description="record the DEM's energy accounting (bed_kinetic_J, "
+                             "bed_potential_J, bed_elastic_J, bed_dissipated_J, bucket_work_on_bed_J)")
 
 
 class CheckpointSection(_Section):

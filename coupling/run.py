@@ -155,6 +155,7 @@ class CoupledRun:
     def __init__(self, cfg, cfg_dir, model, mech_raw, out: Path, quiet=False, t_start=None):
         self.cfg, self.cfg_dir, self.model, self.mech_raw = cfg, cfg_dir, model, mech_raw
         self.out = Path(out)
+        self._gif = None                     # the GIF recorder while the loop runs
         self.quiet = quiet
         self.t_start = time.perf_counter() if t_start is None else t_start
 
@@ -217,6 +218,8 @@ class CoupledRun:
         sim = td.Simulation.load(str(bed_sim_path))
         body = sim.add_body(vertices=self.geo.vertices_m, segments=self.geo.segments,
                             tags=list(self.geo.tags))
+        # damping/friction dissipation and the bucket's work, accumulated inside the substep kernel
+        sim.track_energy = bool(self.cfg.output.bed_energy)
         body.set_pose(pose0.x_m, pose0.y_m, pose0.angle_rad, pose0.vx_m_s, pose0.vy_m_s,
                       pose0.omega_rad_s)
         return sim, body
@@ -266,6 +269,12 @@ class CoupledRun:
                    tip_x_m=float(tip[0]), tip_y_m=float(tip[1]), dem_substep=float(loop.c.substeps),
                    max_overlap_ratio=bedmod.max_overlap_ratio(positions, self.radii,
                                                               self._segments_world(pose)))
+        if self.sim.track_energy:
+            # the bed's energy ledger (taichi_dem Simulation.energies), J; the bucket is the last body
+            e = self.sim.energies()
+            row.update(bed_kinetic_J=e["kinetic_J"], bed_potential_J=e["gravity_potential_J"],
+                       bed_elastic_J=e["elastic_J"], bed_dissipated_J=e["dissipated_J"],
+                       bucket_work_on_bed_J=e["body_work_J"][-1])
         return row
 
     def _segments_world(self, pose: Pose) -> np.ndarray:
@@ -311,7 +320,9 @@ class CoupledRun:
                      bed_box_m=np.array([self.spec.x_min_m, self.spec.floor_y_m, self.spec.x_max_m,
                                          self.bed.surface_y_m]))
 
-    def _open_gif(self):
+    def _open_gif(self, resume_at_s=None):
+        """The GIF recorder; its frames are spooled to ``gif_spool/`` so that ``--resume`` keeps the
+        frames drawn before the checkpoint (the spool is removed once the GIF is written)."""
         if not self.cfg.output.gif:
             return None
         try:
@@ -321,7 +332,8 @@ class CoupledRun:
             return None
         o = self.cfg.output
         return GifRecorder(self.out / "cutting.gif", fps=o.gif_fps, every_s=o.gif_every_s,
-                           width_px=o.gif_width_px)
+                           width_px=o.gif_width_px, spool_dir=self.out / "gif_spool",
+                           resume_at_s=resume_at_s)
 
     def _gif_frame(self, gif, positions):
         pose = self.loop.mech.pose()
@@ -344,6 +356,8 @@ class CoupledRun:
                         self.sim.velocities(), self._contact_force())
 
     def _checkpoint(self, row_index: int, rec: Recorder):
+        if self._gif is not None:
+            self._gif.flush()               # the spool must hold every frame up to this checkpoint
         rec.write_csv(self.out / "timeseries.csv")
         state = dict(physics_digest=physics_digest(self.cfg), row_index=row_index,
                      loop=self.loop.state_dict(), recorder=rec.state_dict(),
@@ -367,6 +381,7 @@ class CoupledRun:
             self._setup(resume_from)
             if resume_from is None:
                 shutil.rmtree(self.out / "checkpoint", ignore_errors=True)
+                shutil.rmtree(self.out / "gif_spool", ignore_errors=True)
                 (self.out / "timeseries.csv").unlink(missing_ok=True)
             else:
                 st = ckpt.load_state(resume_from)
@@ -385,7 +400,7 @@ class CoupledRun:
                 self._vtk_write = None
                 if self.sched.rows_per_vtk:
                     log.warning("VTK skipped: coupling.vtk_out is not available (%s)", exc)
-            gif = self._open_gif()
+            gif = self._gif = self._open_gif(self.loop.c.t_s if resume_from is not None else None)
             self._loop(rec, row_index, gif, resume_from is not None)
             if gif is not None:
                 t0 = time.perf_counter()
@@ -602,7 +617,7 @@ def _progress(total_s: float, quiet: bool, start_s: float):
         return None
     from tqdm import tqdm
     bar = tqdm(total=total_s, initial=start_s, unit="sim s", dynamic_ncols=True, file=sys.stderr,
-               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s simulated [{elapsed}<{remaining}, {postfix}]")
+               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s simulated [{elapsed}<{remaining}{postfix}]")
     return bar
 
 

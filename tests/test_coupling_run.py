@@ -45,7 +45,7 @@ def _argv(out, cache, *extra):
 @pytest.fixture(scope="module")
 def smoke_run(taichi_runtime, tmp_path_factory, cache):
     out = tmp_path_factory.mktemp("smoke") / "run"
-    assert main(_argv(out, cache)) == 0
+    assert main(_argv(out, cache, "--gif")) == 0
     return out
 
 
@@ -128,14 +128,14 @@ def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypa
 
     monkeypatch.setattr(exchange.CoupledLoop, "advance", dying_advance)
     with pytest.raises(KeyboardInterrupt):
-        main(_argv(out, cache))
+        main(_argv(out, cache, "--gif"))
     monkeypatch.setattr(exchange.CoupledLoop, "advance", real_advance)
     # the dead run left a complete CSV (up to its checkpoint) and no summary
     assert not (out / "summary.json").exists()
     header, part = _read_csv(out / "timeseries.csv")
     assert 5 <= part.shape[0] < 20 and np.all(np.isfinite(part))
 
-    assert main(_argv(out, cache, "--resume")) == 0
+    assert main(_argv(out, cache, "--gif", "--resume")) == 0
     h_full, full = _read_csv(smoke_run / "timeseries.csv")
     h_res, res = _read_csv(out / "timeseries.csv")
     assert h_full == h_res and full.shape == res.shape
@@ -145,6 +145,14 @@ def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypa
     if (smoke_run / "vtk").is_dir():
         last = sorted((smoke_run / "vtk").glob("discs_*"))[-1]
         assert (out / "vtk" / last.name).read_bytes() == last.read_bytes()
+    # the GIF of the resumed run holds the frames drawn before the kill too, and the same pixels
+    from PIL import Image, ImageSequence
+
+    with Image.open(smoke_run / "cutting.gif") as g_full, Image.open(out / "cutting.gif") as g_res:
+        assert g_res.n_frames == g_full.n_frames > 5
+        for a_im, b_im in zip(ImageSequence.Iterator(g_full), ImageSequence.Iterator(g_res)):
+            assert np.array_equal(np.asarray(a_im.convert("RGB")), np.asarray(b_im.convert("RGB")))
+    assert not (out / "gif_spool").exists()
     s_full = json.loads((smoke_run / "summary.json").read_text())
     s_res = json.loads((out / "summary.json").read_text())
     for k in ("substeps", "simulated_time_s", "final_payload_kg", "peak_cutting_resistance_N",

@@ -213,7 +213,7 @@ def test_resumed_spool_gives_the_same_gif_as_an_uninterrupted_run(tmp_path, thre
                         threaded=threaded)
     _moving_disc_frames(whole, times)
     whole.close()
-    assert not list((tmp_path / "spool_a").iterdir())  # spool removed once the GIF is written
+    assert not (tmp_path / "spool_a").exists()  # spool (files and folder) removed once the GIF is written
 
     spool = tmp_path / "spool_b"
     killed = GifRecorder(tmp_path / "b.gif", every_s=0.1, width_px=WIDTH, spool_dir=spool, threaded=threaded)
