@@ -36,6 +36,8 @@ from typing import Any, Callable, Sequence
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .recorder import atomic_write_text
+
 # scaling.csv, in this order; units in the names (MiB = 2**20 bytes, B = bytes).
 CSV_COLUMNS = (
     "rung", "n_discs", "disc_radius_m", "dt_s", "substeps", "simulated_time_s",
@@ -99,18 +101,6 @@ def set_args(overrides: Sequence[tuple[str, Any]]) -> list[str]:
 def expand_command(command: Sequence[str]) -> list[str]:
     """The run command with ``{python}`` replaced by this interpreter."""
     return [part.replace("{python}", sys.executable) for part in command]
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``: never half-written."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def atomic_write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict]) -> None:
@@ -339,6 +329,22 @@ def resolve_beside(path_text: str, config_path: Path) -> Path:
     return p if p.is_absolute() else (Path(config_path).parent / p)
 
 
+def parse_study(path: Path, model: type[BaseModel], what: str):
+    """Read a study YAML (scaling or sweep) into ``model`` and find its ``base_config``.
+
+    Returns ``(cfg, base_path)``; :class:`ConfigError` names the bad key or the missing file."""
+    raw = load_yaml_mapping(path)
+    try:
+        cfg = model.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(f"{path}:\n" + format_validation_error(exc, prefix="  ")) from None
+    base = resolve_beside(cfg.base_config, path)
+    if not base.is_file():
+        raise ConfigError(f"{path}: base_config: file {str(base)!r} not found "
+                          f"(paths are relative to the folder of the {what} YAML)")
+    return cfg, base
+
+
 def child_env(threads: int | None = None) -> dict:
     """This process's environment for a child run, with its CPU thread count capped when given.
 
@@ -431,15 +437,7 @@ class Study:
 def load_study(path: Path, arch: str | None = None) -> Study:
     """Parse and check ``configs/scaling.yaml``; :class:`ConfigError` names the bad key."""
     path = Path(path)
-    raw = load_yaml_mapping(path)
-    try:
-        cfg = ScalingConfig.model_validate(raw)
-    except ValidationError as exc:
-        raise ConfigError(f"{path}:\n" + format_validation_error(exc, prefix="  ")) from None
-    base = resolve_beside(cfg.base_config, path)
-    if not base.is_file():
-        raise ConfigError(f"{path}: base_config: file {str(base)!r} not found "
-                          "(paths are relative to the folder of the scaling YAML)")
+    cfg, base = parse_study(path, ScalingConfig, "scaling")
     arch = arch if arch is not None else cfg.arch
     if arch is not None and cfg.keys.arch is None:
         raise ConfigError(f"{path}: keys.arch: needed to pass arch={arch!r} to the coupled run")

@@ -41,13 +41,12 @@ from pathlib import Path
 from typing import Any, Literal, Sequence
 
 from distributed.diagnostics.plugin import WorkerPlugin
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
 from .scaling import (DEFAULT_RUN_COMMAND, EXIT_BAD_CONFIG, ConfigError, Scalar, SetValue, _Frozen,
                       atomic_write_csv, child_env, expand_command, failure_reason,
-                      format_validation_error, is_complete, kill_live_children,
-                      load_yaml_mapping, lookup, read_summary, resolve_beside, run_child, set_args,
-                      _stop_on_sigterm)
+                      is_complete, kill_live_children, lookup, parse_study, read_summary,
+                      run_child, set_args, _stop_on_sigterm)
 
 DEFAULT_RESPONSES = (
     "fill_time_s", "final_payload_kg", "specific_energy_kWh_per_bcm",
@@ -164,15 +163,7 @@ def design_points(design: DesignSpec) -> tuple[tuple[str, ...], list[Point]]:
 def load_sweep(path: Path) -> Sweep:
     """Parse and check a sweep YAML; :class:`ConfigError` names the bad key."""
     path = Path(path)
-    raw = load_yaml_mapping(path)
-    try:
-        cfg = SweepConfig.model_validate(raw)
-    except ValidationError as exc:
-        raise ConfigError(f"{path}:\n" + format_validation_error(exc, prefix="  ")) from None
-    base = resolve_beside(cfg.base_config, path)
-    if not base.is_file():
-        raise ConfigError(f"{path}: base_config: file {str(base)!r} not found "
-                          "(paths are relative to the folder of the sweep YAML)")
+    cfg, base = parse_study(path, SweepConfig, "sweep")
     keys, points = design_points(cfg.design)
     clash = set(keys) & set(cfg.set)
     if clash:

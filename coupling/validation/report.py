@@ -18,12 +18,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from ..recorder import atomic_write_text
 
 PASS = "pass"
 FAIL = "fail"
@@ -232,21 +233,6 @@ def error_result(case_id: str, title: str, family: str, exc: BaseException,
 
 
 # --------------------------------------------------------------------------------------------- I/O
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write to a temp file in the same folder, then os.replace: never a half-written file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _jsonable(x):
     if isinstance(x, float) and not math.isfinite(x):
         return str(x)
