@@ -188,12 +188,8 @@ def _bed_packing(run_dir: Path, run: dict, ctx: Context):
     surf = float(np.nanmedian(top))
     box = (x0 + 4 * r, x1 - 4 * r, y0 + 4 * r, surf - 4 * r)
     phi = area_fraction(pos, rad, box, n_side=500)
-    fig, ax = plotting.new(size=(9, 2.8))
-    ax[0, 0].scatter(pos[:, 0], pos[:, 1], s=0.2, c="tab:brown")
-    ax[0, 0].add_patch(__import__("matplotlib").patches.Rectangle(
-        (box[0], box[2]), box[1] - box[0], box[3] - box[2], fill=False, ec="k"))
-    ax[0, 0].set_aspect("equal")
-    ax[0, 0].set_title(f"coupled run's bed: {len(rad)} discs, area fraction {phi:.3f} in the box", fontsize=9)
-    path = plotting.save(fig, ctx.fig_dir / "coupled_bed_packing.png")
+    path = plotting.packing_figure(
+        pos, rad, box, f"coupled run's bed: {len(rad)} discs, area fraction {phi:.3f} in the box",
+        ctx.fig_dir / "coupled_bed_packing.png", size=(9, 2.8), marker_size=0.2)
     return Measured(phi, dict(run, n_discs=int(len(rad)), r_mean_m=r, window_m=[round(b, 3) for b in box]),
                     figures=[path])

@@ -155,13 +155,8 @@ def packing(ctx: Context) -> dict[str, Measured]:
     margin = 4.0 * bed["r_mean_m"]
     box = (margin, bed["length_m"] - margin, margin, surf - margin)
     phi = area_fraction(pos, rad, box, n_side=400)
-    fig, ax = plotting.new(size=(8, 3))
-    ax[0, 0].scatter(pos[:, 0], pos[:, 1], s=1, c="tab:brown")
-    ax[0, 0].add_patch(__import__("matplotlib").patches.Rectangle(
-        (box[0], box[2]), box[1] - box[0], box[3] - box[2], fill=False, ec="k"))
-    ax[0, 0].set_aspect("equal")
-    ax[0, 0].set_title(f"settled bed, area fraction {phi:.3f} in the box")
-    path = plotting.save(fig, ctx.fig_dir / "granular_packing.png")
+    path = plotting.packing_figure(pos, rad, box, f"settled bed, area fraction {phi:.3f} in the box",
+                                   ctx.fig_dir / "granular_packing.png")
     run = {k: bed[k] for k in ("n_discs", "r_mean_m", "radius_spread", "length_m", "surface_m")}
     run["window_m"] = [round(b, 4) for b in box]
     return {"granular.packing_fraction": Measured(

@@ -25,3 +25,16 @@ def save(fig, path: Path) -> str:
     plt.close(fig)
     os.replace(tmp, path)
     return str(path)
+
+
+def packing_figure(pos, rad, box, title: str, path: Path, size=(8, 3), marker_size: float = 1.0) -> str:
+    """Disc centres with the rectangle ``box = (x0, x1, y0, y1)`` [m] in which the area fraction
+    was measured; saved to ``path``."""
+    from matplotlib.patches import Rectangle
+
+    fig, ax = new(size=size)
+    ax[0, 0].scatter(pos[:, 0], pos[:, 1], s=marker_size, c="tab:brown")
+    ax[0, 0].add_patch(Rectangle((box[0], box[2]), box[1] - box[0], box[3] - box[2], fill=False, ec="k"))
+    ax[0, 0].set_aspect("equal")
+    ax[0, 0].set_title(title, fontsize=9)
+    return save(fig, path)
