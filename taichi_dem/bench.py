@@ -57,11 +57,13 @@ def bed_coordinates(n: int, seed: int = 0):
     return x, r, w, h
 
 
-def build_bed(td, n: int, seed: int = 0):
+def build_bed(td, n: int, seed: int = 0, max_segments_per_disc: int | None = None):
     x, r, w, h = bed_coordinates(n, seed)
     law = td.LinearSpringDashpot(k_n=K_N, restitution=RESTITUTION, friction=FRICTION, k_t_ratio=2.0 / 7.0)
     sim = td.Simulation(law=law, gravity=(0.0, -9.81), thickness_m=1.0, dt_fraction=DT_FRACTION,
-                        domain=((-0.5, -0.5), (w + 0.5, 2.0 * h + 1.0)))
+                        domain=((-0.5, -0.5), (w + 0.5, 2.0 * h + 1.0)),
+                        **({} if max_segments_per_disc is None
+                           else {"max_segments_per_disc": max_segments_per_disc}))
     sim.add_discs(x=x, radius=r, density=DENSITY)
     sim.add_segment((0.0, 0.0), (w, 0.0))
     sim.add_segment((0.0, 0.0), (0.0, 2.0 * h))
@@ -69,9 +71,9 @@ def build_bed(td, n: int, seed: int = 0):
     return sim
 
 
-def run_size(td, n: int, steps: int, settle_steps: int) -> dict:
+def run_size(td, n: int, steps: int, settle_steps: int, max_segments_per_disc: int | None = None) -> dict:
     t0 = time.perf_counter()
-    sim = build_bed(td, n)
+    sim = build_bed(td, n, max_segments_per_disc=max_segments_per_disc)
     t1 = time.perf_counter()
     sim.step(1)                       # allocation, insertion checks, first rebuild (kernels warm)
     t2 = time.perf_counter()
@@ -118,6 +120,9 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=400, help="timed steps per size")
     p.add_argument("--settle-steps", type=int, default=3000, help="untimed steps before timing")
     p.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
+    p.add_argument("--max-segments-per-disc", type=int, default=None,
+                   help="segment slots per disc (default: the engine's default); the bench's box "
+                        "needs 2, and fewer slots mean shorter history rows")
     p.add_argument("--profile", action="store_true", help="print Taichi's kernel profiler table")
     p.add_argument("--json", default=None, help="also write the results to this JSON file")
     p.add_argument("--cold-cache", action="store_true",
@@ -148,7 +153,7 @@ def main(argv=None) -> int:
     print(f"{'discs':>9} {'Mps/s':>8} {'ns/ps':>7} {'cpu/wall':>8} {'build_s':>7} {'rebuilds':>8} "
           f"{'contacts/disc':>13}")
     for n in sizes:
-        r = run_size(td, n, a.steps, a.settle_steps)
+        r = run_size(td, n, a.steps, a.settle_steps, a.max_segments_per_disc)
         rows.append(r)
         cpd = "-" if r["contacts_per_disc"] is None else f"{r['contacts_per_disc']:.2f}"
         print(f"{r['n_discs']:>9d} {r['particle_steps_per_s'] / 1e6:>8.2f} {r['ns_per_particle_step']:>7.1f} "
