@@ -24,6 +24,7 @@ import yaml
 
 from coupling import scaling
 from coupling.scaling import CSV_COLUMNS, ConfigError, fit_power_law, load_study, run_child, select_rungs
+from _proc import assert_process_ends
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -233,15 +234,7 @@ def test_sigterm_to_the_study_ends_the_running_rung(fake_study, tmp_path):
     assert proc.wait(timeout=30) != 0
     _, rows = _read_csv(tmp_path / "o" / "scaling.csv")  # the stopped rung is on record
     assert [(r["rung"], r["status"]) for r in rows] == [("slow", "interrupted")]
-    deadline = time.monotonic() + 10
-    while True:
-        try:
-            if psutil.Process(rung_pid).status() == psutil.STATUS_ZOMBIE:
-                break
-        except psutil.NoSuchProcess:
-            break
-        assert time.monotonic() < deadline, f"rung {rung_pid} outlived the study"
-        time.sleep(0.05)
+    assert_process_ends(rung_pid, 10, "rung (outlived the study)")
 
 
 def test_run_child_timeout_kills_process_group(tmp_path):

@@ -22,6 +22,7 @@ import yaml
 
 from coupling import sweep as sw
 from coupling.scaling import ConfigError
+from _proc import assert_process_ends
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -195,15 +196,7 @@ def test_closing_the_cluster_ends_runs_in_flight(tmp_path):
             pid = int(pidfile.read_text())
             assert psutil.pid_exists(pid)
             del fut
-    deadline = time.monotonic() + 10
-    while True:
-        try:
-            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
-                break
-        except psutil.NoSuchProcess:
-            break
-        assert time.monotonic() < deadline, f"run {pid} outlived its cluster"
-        time.sleep(0.1)
+    assert_process_ends(pid, 10, "run (outlived its cluster)", poll_s=0.1)
 
 
 def test_run_ids_are_stable_and_distinct():
