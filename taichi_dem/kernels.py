@@ -37,12 +37,32 @@ def _closest_on_segment(px, py, ax, ay, bx, by):
     return ax + u * ex, ay + u * ey, u
 
 
+@ti.func
+def _segment_near(geo: ti.template(), g, x, y, rc):
+    """Is disc centre (x, y) within rc of segment g (packed at geo[g:g+4])?"""
+    ax = geo[g]
+    ay = geo[g + 1]
+    bx = geo[g + 2]
+    by = geo[g + 3]
+    near = False
+    if (x > ti.min(ax, bx) - rc and x < ti.max(ax, bx) + rc and
+            y > ti.min(ay, by) - rc and y < ti.max(ay, by) + rc):
+        qx, qy, u = _closest_on_segment(x, y, ax, ay, bx, by)
+        near = (qx - x) ** 2 + (qy - y) ** 2 < rc * rc
+    return near
+
+
 @ti.kernel
-def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new: nd,
-            hist_new: nd, geo: nd, iaux: nd, wlist: nd, n: ti.i32) -> ti.i32:
+def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old: nd,
+            whist_old: nd, nbr_new: nd, hist_new: nd, wnbr_new: nd, whist_new: nd, geo: nd,
+            iaux: nd, wlist: nd, n: ti.i32, rolling: ti.template()) -> ti.i32:
     """Linked cells (cell >= largest diameter + skin), then each disc's sorted Verlet list of
-    partners within r_i + r_j + skin and segments within r_i + skin, carrying the tangential and
-    rolling history across by matching partner ids."""
+    partners within r_i + r_j + skin, and a wall-table row for each disc with segments within
+    r_i + skin, carrying the tangential and rolling history across by matching partner ids.
+
+    Returns flags | (number of discs near segments << 8); WALL_OVERFLOW asks the host for a larger
+    wall table (nothing is written to it then) and to call again."""
+    hw = ti.static(L.hist_width(rolling))
     ncx = _i(geo, L.NCX)
     ncy = _i(geo, L.NCY)
     cap = cells.shape[1] - 1
@@ -50,6 +70,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new:
     maxs = _i(geo, L.MAXS)
     nseg = _i(geo, L.NSEG)
     os_ = _i(geo, L.OS)
+    wcap = wnbr_new.shape[0]
     xmin = geo[L.XMIN]
     ymin = geo[L.YMIN]
     xmax = geo[L.XMAX]
@@ -81,10 +102,11 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new:
         props[i, L.PXR] = x
         props[i, L.PYR] = y
     for i in range(n):
+        wlist[1 + i] = 0
         if iaux[L.FLAG_BITS] & L.ERRORS == 0:
             x = state[i, L.SX]
             y = state[i, L.SY]
-            ri = props[i, L.PR]
+            ri = state[i, L.SR]
             cx = ti.min(ti.cast(ti.floor((x - xmin) / cell), ti.i32), ncx - 1)
             cy = ti.min(ti.cast(ti.floor((y - ymin) / cell), ti.i32), ncy - 1)
             cnt = 0
@@ -100,7 +122,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new:
                             if j != i:
                                 dx = state[j, L.SX] - x
                                 dy = state[j, L.SY] - y
-                                rc = ri + props[j, L.PR] + skin
+                                rc = ri + state[j, L.SR] + skin
                                 if dx * dx + dy * dy < rc * rc:
                                     if cnt < maxn:
                                         nbr_new[i, 1 + cnt] = j
@@ -121,68 +143,73 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, nbr_new:
             nold = nbr_old[i, 0]
             for a in range(cnt):
                 j = nbr_new[i, 1 + a]
-                xi = 0.0
-                mr = 0.0
+                for q in ti.static(range(hw)):
+                    hist_new[i, hw * a + q] = 0.0
                 for b in range(nold):
                     if nbr_old[i, 1 + b] == j:
-                        xi = hist_old[i, L.HN_W * b]
-                        mr = hist_old[i, L.HN_W * b + 1]
-                hist_new[i, L.HN_W * a] = xi
-                hist_new[i, L.HN_W * a + 1] = mr
-                mi = props[i, L.PM]
-                mj = props[j, L.PM]
-                hist_new[i, L.HN_W * a + 2] = ti.sqrt(mi * mj / (mi + mj))    # sqrt(m_eff), kg^0.5
-            # segments near the disc
-            s0 = maxn + 1
-            h0 = L.HN_W * maxn
+                        for q in ti.static(range(hw)):
+                            hist_new[i, hw * a + q] = hist_old[i, hw * b + q]
+            nbr_new[i, maxn + 1] = -1
+            # segments near the disc: counted here, listed in the wall table below
             scnt = 0
             for s in range(nseg):
-                g = os_ + L.SEG_W * s
-                ax = geo[g]
-                ay = geo[g + 1]
-                bx = geo[g + 2]
-                by = geo[g + 3]
-                rc = ri + skin
-                if (x > ti.min(ax, bx) - rc and x < ti.max(ax, bx) + rc and
-                        y > ti.min(ay, by) - rc and y < ti.max(ay, by) + rc):
-                    qx, qy, u = _closest_on_segment(x, y, ax, ay, bx, by)
-                    if (qx - x) ** 2 + (qy - y) ** 2 < rc * rc:
-                        if scnt < maxs:
-                            nbr_new[i, s0 + 1 + scnt] = s
-                        scnt += 1
+                if _segment_near(geo, os_ + L.SEG_W * s, x, y, ri + skin):
+                    scnt += 1
             if scnt > maxs:
                 _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
-                scnt = maxs
-            nbr_new[i, s0] = scnt
-            sold = nbr_old[i, s0]
-            for a in range(scnt):
-                s = nbr_new[i, s0 + 1 + a]
-                for q in ti.static(range(L.HS_W)):
-                    hist_new[i, h0 + L.HS_W * a + q] = 0.0
-                for b in range(sold):
-                    if nbr_old[i, s0 + 1 + b] == s:     # history and last force/contact point
-                        for q in ti.static(range(L.HS_W)):
-                            hist_new[i, h0 + L.HS_W * a + q] = hist_old[i, h0 + L.HS_W * b + q]
-    # compact list of discs with segment candidates (serial: deterministic order)
-    wlist[0] = 0
+            wlist[1 + i] = scnt
+    # compact list of discs near segments, in disc order (serial: deterministic wall-table rows);
+    # in place, since the write index never passes the read index
     ti.loop_config(serialize=True)
-    for i in range(n):
-        if nseg > 0 and nbr_new[i, maxn + 1] > 0:
-            wlist[0] += 1
-            wlist[wlist[0]] = i
-    return iaux[L.FLAG_BITS]
+    for _ in range(1):
+        w = 0
+        for i in range(n):
+            if wlist[1 + i] > 0:
+                wlist[1 + w] = i
+                w += 1
+        wlist[0] = w
+        if w > wcap:
+            ti.atomic_or(iaux[L.FLAG_BITS], L.WALL_OVERFLOW)
+    for a in range(wlist[0]):
+        if iaux[L.FLAG_BITS] & (L.ERRORS | L.WALL_OVERFLOW) == 0:
+            i = wlist[1 + a]
+            nbr_new[i, maxn + 1] = a
+            x = state[i, L.SX]
+            y = state[i, L.SY]
+            ri = state[i, L.SR]
+            scnt = 0
+            for s in range(nseg):
+                if scnt < maxs and _segment_near(geo, os_ + L.SEG_W * s, x, y, ri + skin):
+                    wnbr_new[a, 1 + scnt] = s
+                    scnt += 1
+            wnbr_new[a, 0] = scnt
+            so = nbr_old[i, maxn + 1]            # this disc's row in the old table, -1 if none
+            sold = 0
+            if so >= 0 and so < wnbr_old.shape[0]:
+                sold = wnbr_old[so, 0]
+            for k in range(scnt):
+                s = wnbr_new[a, 1 + k]
+                for q in ti.static(range(L.HS_W)):
+                    whist_new[a, L.HS_W * k + q] = 0.0
+                for b in range(sold):
+                    if wnbr_old[so, 1 + b] == s:     # history and last force/contact point
+                        for q in ti.static(range(L.HS_W)):
+                            whist_new[a, L.HS_W * k + q] = whist_old[so, L.HS_W * b + q]
+    return iaux[L.FLAG_BITS] | (wlist[0] << 8)
 
 
 @ti.func
 def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: ti.template(),
-             hist: ti.template(), geo: ti.template(), iaux: ti.template(), eacc: ti.template(),
-             tagacc: ti.template(), n, thr2, rolling: ti.template(), energy: ti.template()):
+             hist: ti.template(), wnbr: ti.template(), whist: ti.template(), geo: ti.template(),
+             iaux: ti.template(), eacc: ti.template(), tagacc: ti.template(), n, thr2,
+             rolling: ti.template(), energy: ti.template()):
     """One semi-implicit (symplectic) Euler step: forces at ``src`` state, v += a dt, x += v dt into
     ``dst`` (ping-pong buffers, so every disc computes its own forces without atomics).
 
     ``tagacc`` (n_tags, 3), a host numpy array, receives per segment tag the force of the discs on
     it and its moment about the domain centre (fx N, fy N, m N m): only discs touching a segment
     add to it, so the atomics are few."""
+    hw = ti.static(L.hist_width(rolling))
     mx = 0.5 * (geo[L.XMIN] + geo[L.XMAX])
     my = 0.5 * (geo[L.YMIN] + geo[L.YMAX])
     # in a batch, a substep runs only if no earlier one asked for a rebuild (snapshot in FLAG_GO)
@@ -248,17 +275,21 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     if delta > ovl * ti.min(ri, rj):
                         _set_flag(iaux, L.OVERLAP, i, j)
                     wj = src[j, L.SW]
+                    mj = src[j, L.SM]
                     rvx = vxi - src[j, L.SVX]
                     rvy = vyi - src[j, L.SVY]
                     vn = rvx * nx + rvy * ny
                     vt = -rvx * ny + rvy * nx + wi * ri + wj * rj
-                    fn, ft, xin, mr, mrn, p = linear_law(
-                        delta, vn, vt, wi - wj, hist[i, L.HN_W * k], hist[i, L.HN_W * k + 1],
-                        hist[i, L.HN_W * k + 2], ri * rj / rs, dt, k_n, c_n, k_t, c_t, mu, mu_r,
-                        coh, clip, rolling)
-                    hist[i, L.HN_W * k] = xin
+                    mr_old = 0.0
                     if ti.static(rolling):
-                        hist[i, L.HN_W * k + 1] = mrn
+                        mr_old = hist[i, hw * k + 1]
+                    fn, ft, xin, mr, mrn, p = linear_law(
+                        delta, vn, vt, wi - wj, hist[i, hw * k], mr_old,
+                        ti.sqrt(mi * mj / (mi + mj)), ri * rj / rs, dt, k_n, c_n, k_t, c_t, mu,
+                        mu_r, coh, clip, rolling)          # sqrt(m_eff), kg^0.5
+                    hist[i, hw * k] = xin
+                    if ti.static(rolling):
+                        hist[i, hw * k + 1] = mrn
                     fx += -fn * nx - ft * ny
                     fy += -fn * ny + ft * nx
                     tq += ri * ft + mr
@@ -266,22 +297,23 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     if ti.static(energy):
                         ed += 0.5 * p * dt
                 else:
-                    hist[i, L.HN_W * k] = 0.0
+                    hist[i, hw * k] = 0.0
                     if ti.static(rolling):
-                        hist[i, L.HN_W * k + 1] = 0.0
-            s0 = maxn + 1
-            h0 = L.HN_W * maxn
-            ns = nbr[i, s0]
+                        hist[i, hw * k + 1] = 0.0
+            ws = nbr[i, maxn + 1]                # this disc's wall-table row, -1 if none
+            ns = 0
+            if ws >= 0:
+                ns = wnbr[ws, 0]
             for k in range(ns):
-                s = nbr[i, s0 + 1 + k]
+                s = wnbr[ws, 1 + k]
                 g = os_ + L.SEG_W * s
                 cx, cy, u = _closest_on_segment(xi_, yi, geo[g], geo[g + 1], geo[g + 2], geo[g + 3])
-                q = 8 + L.SEGI_W * s
+                q = L.NFLAG + L.SEGI_W * s
                 owned = not ((u <= 0.0 and iaux[q + 2] == 0) or (u >= 1.0 and iaux[q + 3] == 0))
                 dx = cx - xi_
                 dy = cy - yi
                 d2 = dx * dx + dy * dy
-                hk = h0 + L.HS_W * k
+                hk = L.HS_W * k
                 if owned and d2 < ri * ri:
                     d = ti.sqrt(d2)
                     nx = 1.0
@@ -302,21 +334,21 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     vn = rvx * nx + rvy * ny
                     vt = -rvx * ny + rvy * nx + wi * ri
                     fn, ft, xin, mr, mrn, p = linear_law(
-                        delta, vn, vt, wi - wb, hist[i, hk], hist[i, hk + 1], ti.sqrt(mi), ri, dt,
+                        delta, vn, vt, wi - wb, whist[ws, hk], whist[ws, hk + 1], ti.sqrt(mi), ri, dt,
                         wk_n, wc_n, wk_t, wc_t, wmu, wmu_r, wcoh, wclip, rolling)
-                    hist[i, hk] = xin
+                    whist[ws, hk] = xin
                     if ti.static(rolling):
-                        hist[i, hk + 1] = mrn
+                        whist[ws, hk + 1] = mrn
                     cfx = -fn * nx - ft * ny
                     cfy = -fn * ny + ft * nx
                     fx += cfx
                     fy += cfy
                     tq += ri * ft + mr
                     fsum += ti.abs(fn)
-                    hist[i, hk + 2] = -cfx          # force on the segment, N
-                    hist[i, hk + 3] = -cfy
-                    hist[i, hk + 4] = cx            # contact point, m
-                    hist[i, hk + 5] = cy
+                    whist[ws, hk + 2] = -cfx          # force on the segment, N
+                    whist[ws, hk + 3] = -cfy
+                    whist[ws, hk + 4] = cx            # contact point, m
+                    whist[ws, hk + 5] = cy
                     tag = iaux[q + 1]
                     ti.atomic_add(tagacc[tag, 0], -cfx)
                     ti.atomic_add(tagacc[tag, 1], -cfy)
@@ -326,10 +358,10 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                         ed += p * dt
                         ti.atomic_add(eacc[n + b], (cfx * vbx + cfy * vby) * dt)   # work by body, J
                 else:
-                    hist[i, hk] = 0.0
-                    hist[i, hk + 1] = 0.0
-                    hist[i, hk + 2] = 0.0
-                    hist[i, hk + 3] = 0.0
+                    whist[ws, hk] = 0.0
+                    whist[ws, hk + 1] = 0.0
+                    whist[ws, hk + 2] = 0.0
+                    whist[ws, hk + 3] = 0.0
             # semi-implicit Euler: v(t+dt) = v + a(t) dt, x(t+dt) = x + v(t+dt) dt
             vx = vxi + (fx * props[i, L.PIM] + gx) * dt
             vy = vyi + (fy * props[i, L.PIM] + gy) * dt
@@ -355,25 +387,28 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
 
 
 @ti.kernel
-def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, geo: nd, iaux: nd, eacc: nd,
-            tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
+def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
+            iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
     """One substep (see :func:`_substep`); returns flags | (substeps done << 16)."""
     iaux[L.FLAG_DONE] = 0
-    _substep(src, dst, props, nbr, hist, geo, iaux, eacc, tagacc, n, thr2, rolling, energy)
+    _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2, rolling,
+             energy)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 
 @ti.kernel
-def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, geo: nd, iaux: nd, eacc: nd,
-             tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
+def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
+             iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
     """Four substeps a->b->a->b->a in one launch (saves the Python and argument cost of three
     launches); stops early when one asks for a rebuild.  iaux[FLAG_DONE] counts those run."""
     iaux[L.FLAG_DONE] = 0
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
-            _substep(a, b, props, nbr, hist, geo, iaux, eacc, tagacc, n, thr2, rolling, energy)
+            _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2,
+                     rolling, energy)
         else:
-            _substep(b, a, props, nbr, hist, geo, iaux, eacc, tagacc, n, thr2, rolling, energy)
+            _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2,
+                     rolling, energy)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 
@@ -399,10 +434,9 @@ def set_pose(geo: nd, b: ti.i32, s0: ti.i32, s1: ti.i32, x: ti.f64, y: ti.f64, c
 
 
 @ti.kernel
-def wrench(nbr: nd, hist: nd, geo: nd, iaux: nd, wlist: nd, out: nd, ax: ti.f64, ay: ti.f64):
-    """out[tag] = (fx, fy, moment about (ax, ay)) of the discs on every segment tag [N, N m]."""
-    maxn = _i(geo, L.MAXN)
-    h0 = L.HN_W * maxn
+def wrench(wnbr: nd, whist: nd, iaux: nd, wlist: nd, out: nd, ax: ti.f64, ay: ti.f64):
+    """out[tag] = (fx, fy, moment about (ax, ay)) of the discs on every segment tag [N, N m],
+    from the forces and contact points stored in the wall table (rows in disc order)."""
     ti.loop_config(serialize=True)
     for t in range(out.shape[0]):
         out[t, 0] = 0.0
@@ -410,21 +444,22 @@ def wrench(nbr: nd, hist: nd, geo: nd, iaux: nd, wlist: nd, out: nd, ax: ti.f64,
         out[t, 2] = 0.0
     ti.loop_config(serialize=True)
     for a in range(wlist[0]):
-        i = wlist[1 + a]
-        for k in range(nbr[i, maxn + 1]):
-            s = nbr[i, maxn + 2 + k]
-            tag = iaux[8 + L.SEGI_W * s + 1]
-            hk = h0 + L.HS_W * k
-            fx = hist[i, hk + 2]
-            fy = hist[i, hk + 3]
+        for k in range(wnbr[a, 0]):
+            s = wnbr[a, 1 + k]
+            tag = iaux[L.NFLAG + L.SEGI_W * s + 1]
+            hk = L.HS_W * k
+            fx = whist[a, hk + 2]
+            fy = whist[a, hk + 3]
             out[tag, 0] += fx
             out[tag, 1] += fy
-            out[tag, 2] += (hist[i, hk + 4] - ax) * fy - (hist[i, hk + 5] - ay) * fx
+            out[tag, 2] += (whist[a, hk + 4] - ax) * fy - (whist[a, hk + 5] - ay) * fx
 
 
 @ti.kernel
-def energies(state: nd, props: nd, nbr: nd, hist: nd, geo: nd, eacc: nd, out: nd, n: ti.i32):
+def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: nd, out: nd,
+             n: ti.i32, rolling: ti.template()):
     """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J."""
+    hw = ti.static(L.hist_width(rolling))
     maxn = _i(geo, L.MAXN)
     os_ = _i(geo, L.OS)
     gx = geo[L.GX]
@@ -432,8 +467,8 @@ def energies(state: nd, props: nd, nbr: nd, hist: nd, geo: nd, eacc: nd, out: nd
     for q in range(4):
         out[q] = 0.0
     for i in range(n):
-        m = props[i, L.PM]
-        ri = props[i, L.PR]
+        m = state[i, L.SM]
+        ri = state[i, L.SR]
         v2 = state[i, L.SVX] ** 2 + state[i, L.SVY] ** 2
         w = state[i, L.SW]
         ek = 0.5 * m * v2 + 0.5 * (0.5 * m * ri * ri) * w * w        # I = m r^2 / 2
@@ -443,25 +478,28 @@ def energies(state: nd, props: nd, nbr: nd, hist: nd, geo: nd, eacc: nd, out: nd
             j = nbr[i, 1 + k]
             dx = state[j, L.SX] - state[i, L.SX]
             dy = state[j, L.SY] - state[i, L.SY]
-            rs = ri + props[j, L.PR]
+            rs = ri + state[j, L.SR]
             d2 = dx * dx + dy * dy
             if d2 < rs * rs:
                 delta = rs - ti.sqrt(d2)
-                xi = hist[i, L.HN_W * k]
+                xi = hist[i, hw * k]
                 # half of 1/2 k delta^2 + 1/2 k_t xi^2: the pair is seen from both discs
                 el += 0.25 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)
-        h0 = L.HN_W * maxn
-        for k in range(nbr[i, maxn + 1]):
-            s = nbr[i, maxn + 2 + k]
+        ws = nbr[i, maxn + 1]
+        ns = 0
+        if ws >= 0:
+            ns = wnbr[ws, 0]
+        for k in range(ns):
+            s = wnbr[ws, 1 + k]
             g = os_ + L.SEG_W * s
             cx, cy, u = _closest_on_segment(state[i, L.SX], state[i, L.SY], geo[g], geo[g + 1],
                                             geo[g + 2], geo[g + 3])
             d2 = (cx - state[i, L.SX]) ** 2 + (cy - state[i, L.SY]) ** 2
-            fx = hist[i, h0 + L.HS_W * k + 2]
-            fy = hist[i, h0 + L.HS_W * k + 3]
+            fx = whist[ws, L.HS_W * k + 2]
+            fy = whist[ws, L.HS_W * k + 3]
             if d2 < ri * ri and (fx != 0.0 or fy != 0.0):
                 delta = ri - ti.sqrt(d2)
-                xi = hist[i, h0 + L.HS_W * k]
+                xi = whist[ws, L.HS_W * k]
                 el += 0.5 * (geo[L.WALL + L.K_N] * delta * delta + geo[L.WALL + L.K_T] * xi * xi)
         out[0] += ek
         out[1] += ep

@@ -26,17 +26,28 @@ OUTSIDE = 8
 CELL_OVERFLOW = 16
 NBR_OVERFLOW = 32
 SEG_OVERFLOW = 64
+WALL_OVERFLOW = 128     # the wall-contact table is too small: not an error, the host grows it and rebuilds
 ERRORS = OVERLAP | NONFINITE | OUTSIDE | CELL_OVERFLOW | NBR_OVERFLOW | SEG_OVERFLOW
+FLAG_MASK = 0xFF        # rebuild returns flags | (discs near segments << 8)
 
 # --- state rows (float, N x 8 = one 64-byte cache line in f64): x, y, vx, vy, omega, radius, mass,
 # sum of normal contact force magnitudes.  Radius and mass ride along so that a partner's data is one line.
 SX, SY, SVX, SVY, SW, SR, SM, SF = 0, 1, 2, 3, 4, 5, 6, 7
 STATE_W = 8
-# --- props rows (float, N x 6): radius, 1/m, 1/I, m, x and y at the last rebuild
-PR, PIM, PII, PM, PXR, PYR = 0, 1, 2, 3, 4, 5
-PROPS_W = 6
-# --- neighbour rows (int): [n_nbr, j_1..j_MAXN, n_seg, s_1..s_MAXS]
-# --- history rows (float): [xi, mr, sqrt(m_eff)] per neighbour, then [xi, mr, fx, fy, cx, cy] per
-# segment slot (sqrt(m_eff) is set at the rebuild, so the substep needs no division for it)
-HN_W = 3
+# --- props rows (float, N x 4): 1/m, 1/I, x and y at the last rebuild
+PIM, PII, PXR, PYR = 0, 1, 2, 3
+PROPS_W = 4
+# --- neighbour rows (int, N x (MAXN + 2)): [n_nbr, j_1..j_MAXN, wall slot (-1: no segment near)]
+# --- history rows (float, N x HW*MAXN): per neighbour [xi] (tangential spring, m), or [xi, mr]
+# (and rolling moment, N m) when the law has rolling resistance: hist_width(rolling) floats.
+# The reduced mass is recomputed from the partner's state row, so it is not stored.
+# --- wall table, one row per disc near a segment (W rows, grown by the host as needed):
+# wnbr (int, W x (MAXS + 1)) [n_seg, s_1..s_MAXS]; whist (float, W x HS_W*MAXS) per segment slot
+# [xi, mr, fx, fy, cx, cy] (spring, rolling moment, force on the segment N, contact point m).
+# Keeping these out of the per-disc rows keeps the rows of the many discs far from any wall short.
 HS_W = 6
+
+
+def hist_width(rolling: bool) -> int:
+    """Floats per neighbour in a history row."""
+    return 2 if rolling else 1

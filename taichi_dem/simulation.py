@@ -20,7 +20,7 @@ from .runtime import current, real_dtype
 
 HEX_DENSITY = math.pi / (2.0 * math.sqrt(3.0))      # densest packing of equal discs in the plane
 Z_MAX = 6                                           # contacts per disc in a dense 2-D packing
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2          # 2: wall-contact table apart from the per-disc history rows
 
 
 _K = None
@@ -357,16 +357,15 @@ class Simulation:
             HEX_DENSITY * ((rmax + 2 * rmin + skin) ** 2 - rmax ** 2) / rmin ** 2)) + 3
         maxs = self.max_segments_per_disc
         self._cap, self._maxn, self._maxs = cap, maxn, maxs
-        wi = maxn + maxs + 2
-        wh = L.HN_W * maxn + L.HS_W * maxs
+        self._rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
+        wi = maxn + 2
+        wh = L.hist_width(self._rolling) * maxn
         if restore is None:
             self._check_insertion_overlaps()
         m = self._mass()
         props = np.zeros((n, L.PROPS_W))
-        props[:, L.PR] = self._r
         props[:, L.PIM] = 1.0 / m
         props[:, L.PII] = 1.0 / (0.5 * m * self._r ** 2)       # I = m r^2 / 2, kg m^2
-        props[:, L.PM] = m
         state = np.zeros((n, L.STATE_W))
         state[:, L.SX:L.SY + 1] = self._x
         state[:, L.SVX:L.SVY + 1] = self._v
@@ -379,6 +378,11 @@ class Simulation:
         self._hist = [ti.ndarray(real, (n, wh)), ti.ndarray(real, (n, wh))]
         self._cells = ti.ndarray(ti.i32, (ncx * ncy, cap + 1))
         self._wlist = ti.ndarray(ti.i32, (n + 1,))
+        rows = restore["wnbr"].shape[0] if restore is not None else self._wall_rows_estimate()
+        self._wnbr = [None, None]
+        self._whist = [None, None]
+        for k in (0, 1):
+            self._alloc_wall_table(k, rows)
         self._cur = 0
         if restore is not None:
             state = restore["state"]
@@ -390,6 +394,8 @@ class Simulation:
         if restore is not None:
             self._nbr[0].from_numpy(restore["nbr"].astype(np.int32))
             self._hist[0].from_numpy(restore["hist"].astype(self._np_real()))
+            self._wnbr[0].from_numpy(restore["wnbr"].astype(np.int32))
+            self._whist[0].from_numpy(restore["whist"].astype(self._np_real()))
             self._wlist.from_numpy(restore["wlist"].astype(np.int32))
             self._eacc.from_numpy(restore["eacc"].astype(self._np_real()))
             self._geo_dirty = restore.get("geo_dirty", False)
@@ -397,6 +403,22 @@ class Simulation:
             self._nbr[0].fill(0)
             self._hist[0].fill(0)
             self._rebuild()
+
+    def _wall_rows_estimate(self) -> int:
+        """Initial rows of the wall-contact table: one layer of the smallest discs along every
+        segment (length / 2 r_min, twice for the skin band), plus a margin; grown when exceeded."""
+        seg = self._seg_local
+        length = float(np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]).sum()) if seg.size else 0.0
+        return int(min(self._x.shape[0], 2.0 * length / (2.0 * float(self._r.min())) + 64))
+
+    def _alloc_wall_table(self, k: int, rows: int) -> None:
+        import taichi as ti
+
+        rows = max(int(rows), 1)
+        self._wnbr[k] = ti.ndarray(ti.i32, (rows, self._maxs + 1))
+        self._wnbr[k].fill(0)
+        self._whist[k] = ti.ndarray(real_dtype(), (rows, L.HS_W * self._maxs))
+        self._whist[k].fill(0)
 
     def _np_real(self):
         return np.float64 if current()[1] == "f64" else np.float32
@@ -470,10 +492,20 @@ class Simulation:
         from . import kernels as K
 
         c = self._cur
-        flags = K.rebuild(self._state[c], self._props, self._cells, self._nbr[0], self._hist[0],
-                          self._nbr[1], self._hist[1], self._geo, self._iaux, self._wlist, self._n)
+        while True:
+            ret = K.rebuild(self._state[c], self._props, self._cells, self._nbr[0], self._hist[0],
+                            self._wnbr[0], self._whist[0], self._nbr[1], self._hist[1], self._wnbr[1],
+                            self._whist[1], self._geo, self._iaux, self._wlist, self._n, self._rolling)
+            flags, near = ret & L.FLAG_MASK, ret >> 8
+            if flags & L.ERRORS or not flags & L.WALL_OVERFLOW:
+                break
+            self._alloc_wall_table(1, int(1.5 * near) + 64)     # grow, then list again
         self._nbr.reverse()
         self._hist.reverse()
+        self._wnbr.reverse()
+        self._whist.reverse()
+        if self._wnbr[1].shape[0] < self._wnbr[0].shape[0]:   # both buffers keep the larger size
+            self._alloc_wall_table(1, self._wnbr[0].shape[0])
         for rec in self._bodies:
             rec.pose_at_rebuild = (rec.pose[0], rec.pose[1], rec.pose[2])
         self._body_disp = 0.0
@@ -518,7 +550,7 @@ class Simulation:
             raise ValueError(f"step(n={n}): n must be >= 0")
         self._ensure()
         half = 0.5 * self._skin
-        rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
+        rolling = self._rolling
         energy = self.track_energy
         left = n
         while left > 0:
@@ -529,7 +561,7 @@ class Simulation:
             c = self._cur
             kern = K.substep4 if left >= 4 else K.substep
             ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr[0], self._hist[0],
-                       self._geo, self._iaux, self._eacc, self._tagacc, self._n, thr * thr, rolling,
+                       self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc, self._n, thr * thr, rolling,
                        energy)
             done = ret >> 16
             flags = ret & 0xFFFF
@@ -602,8 +634,8 @@ class Simulation:
 
         self._ensure()
         buf = self._wrench_buf
-        K.wrench(self._nbr[0], self._hist[0], self._geo, self._iaux, self._wlist, buf,
-                 float(about[0]), float(about[1]))
+        K.wrench(self._wnbr[0], self._whist[0], self._iaux, self._wlist, buf, float(about[0]),
+                 float(about[1]))
         return buf.astype(np.float64)
 
     def _body_work(self, b):
@@ -656,8 +688,8 @@ class Simulation:
 
         self._ensure()
         out = np.zeros(4, dtype=self._np_real())
-        K.energies(self._state[self._cur], self._props, self._nbr[0], self._hist[0], self._geo,
-                   self._eacc, out, self._n)
+        K.energies(self._state[self._cur], self._nbr[0], self._hist[0], self._wnbr[0], self._whist[0],
+                   self._geo, self._eacc, out, self._n, self._rolling)
         e = self._eacc.to_numpy() if self.track_energy else None
         return dict(kinetic_J=float(out[0]), gravity_potential_J=float(out[1]), elastic_J=float(out[2]),
                     dissipated_J=float(out[3]),
@@ -712,6 +744,8 @@ class Simulation:
                 np.savez(f, meta=np.array(json.dumps(meta)), state=st, xref=props[:, L.PXR:L.PYR + 1],
                          radius=self._r, density=self._rho, nbr=self._nbr[0].to_numpy(),
                          hist=self._hist[0].to_numpy().astype(np.float64), wlist=self._wlist.to_numpy(),
+                         wnbr=self._wnbr[0].to_numpy(),
+                         whist=self._whist[0].to_numpy().astype(np.float64),
                          eacc=self._eacc.to_numpy().astype(np.float64), seg_local=self._seg_local,
                          seg_int=self._seg_int, tagacc=self._tagacc)
             os.replace(tmp, path)
@@ -730,7 +764,9 @@ class Simulation:
         meta = json.loads(str(data["meta"]))
         cfg = meta["config"]
         if cfg.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: format_version {cfg.get('format_version')} is not {FORMAT_VERSION}")
+            raise ValueError(f"{path}: written in save format {cfg.get('format_version')}, this taichi_dem reads "
+                             f"format {FORMAT_VERSION}; regenerate the file (a coupled run's bed cache does so "
+                             "by itself)")
         if current() is not None and cfg["precision"] != current()[1]:
             raise ValueError(f"{path} was written in {cfg['precision']}; this process runs {current()[1]}")
         sim = cls(law=LinearSpringDashpot(**cfg["law"]), gravity=tuple(cfg["gravity"]),
@@ -753,7 +789,8 @@ class Simulation:
         sim._steps, sim._t0 = int(meta["steps"]), float(meta["t0"])   # time = t0 + steps dt, as before
         sim.rebuilds = int(meta["rebuilds"])
         sim._build(restore=dict(state=st, xref=data["xref"], nbr=data["nbr"], hist=data["hist"],
-                                wlist=data["wlist"], eacc=data["eacc"]))
+                                wnbr=data["wnbr"], whist=data["whist"], wlist=data["wlist"],
+                                eacc=data["eacc"]))
         sim._dt_cached = float(meta["dt"])
         sim._body_disp = float(meta["body_disp"])
         sim._pack_geometry()

@@ -112,3 +112,30 @@ def test_in_kernel_tag_sums_match_per_contact_reduction(taichi_runtime):
     w = box.wrench(about)
     assert w.tags == ("a", "b", "c")
     assert w.total == pytest.approx(fast[1:4].sum(0))
+
+
+def test_wall_table_grows_without_changing_the_trajectory(taichi_runtime, monkeypatch):
+    # Discs near segments keep their segment history in a separate table that starts small and
+    # grows when a body sweeps into the bed: a run that has to grow it many times follows the same
+    # trajectory, bit for bit, as one whose table was large from the start.
+    td = taichi_runtime
+
+    def run(rows):
+        monkeypatch.setattr(td.Simulation, "_wall_rows_estimate", lambda self: rows)
+        sim = td.Simulation(law=_law(td), thickness_m=0.1, domain=((-1, -1), (2, 2)))
+        x, r = td.fill_region(0.0, 0.02, 0.6, 0.3, 0.012, seed=5)
+        sim.add_discs(x=x, radius=r, density=2000.0)
+        sim.add_segment((-0.1, 0.0), (0.8, 0.0))
+        box = sim.add_body(vertices=[[0, 0], [0.1, 0], [0.1, 0.1], [0, 0.1]])
+        top = float((x[:, 1] + r).max())
+        for k in range(2500):
+            box.set_pose(0.25, top + 0.002 - 0.5 * sim.time, 0.4, vy=-0.5)
+            sim.step(1)
+        return sim, box
+
+    small, box_s = run(1)
+    large, box_l = run(100_000)
+    assert small._wnbr[0].shape[0] > 40          # it had to grow past the discs on the floor
+    assert abs(box_s.force()[1]) > 1.0             # the box is in the bed
+    np.testing.assert_array_equal(small.positions(), large.positions())
+    np.testing.assert_array_equal(box_s.force(), box_l.force())
