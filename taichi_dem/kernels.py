@@ -56,7 +56,7 @@ def _segment_near(geo: ti.template(), g, x, y, rc):
 def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old: nd,
             whist_old: nd, nbr_new: nd, hist_new: nd, wnbr_new: nd, whist_new: nd, geo: nd,
             iaux: nd, wlist: nd, n: ti.i32, rolling: ti.template()) -> ti.i32:
-    """Linked cells (cell >= largest diameter + skin), then each disc's sorted Verlet list of
+    """Linked cells (cell >= largest diameter + skin, discs counting-sorted by cell), then each disc's sorted Verlet list of
     partners within r_i + r_j + skin, and a wall-table row for each disc with segments within
     r_i + skin, carrying the tangential and rolling history across by matching partner ids.
 
@@ -65,7 +65,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
     hw = ti.static(L.hist_width(rolling))
     ncx = _i(geo, L.NCX)
     ncy = _i(geo, L.NCY)
-    cap = cells.shape[1] - 1
+    cap = _i(geo, L.CELLCAP)                 # 0: no limit
     maxn = _i(geo, L.MAXN)
     maxs = _i(geo, L.MAXS)
     nseg = _i(geo, L.NSEG)
@@ -78,12 +78,16 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
     cell = geo[L.CELL]
     skin = geo[L.SKIN]
     iaux[L.FLAG_BITS] = 0
-    for c in range(ncx * ncy):
-        cells[c, 0] = 0
+    nc = ncx * ncy
+    # counting sort of the discs by cell: cells = [end of each cell (nc)][disc ids by cell (n)]
+    # [cell of each disc (n)]; cell c holds ids[cells[c-1] (0 for c = 0) .. cells[c])
+    for c in range(nc):
+        cells[c] = 0
     for i in range(n):
         x = state[i, L.SX]
         y = state[i, L.SY]
         finite = (x == x) and (y == y) and ti.abs(x) < 1e30 and ti.abs(y) < 1e30
+        c = -1
         if not finite:
             _set_flag(iaux, L.NONFINITE, i, -1)
         elif x < xmin or x > xmax or y < ymin or y > ymax:
@@ -92,15 +96,26 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
             cx = ti.min(ti.cast(ti.floor((x - xmin) / cell), ti.i32), ncx - 1)
             cy = ti.min(ti.cast(ti.floor((y - ymin) / cell), ti.i32), ncy - 1)
             c = cy * ncx + cx
-            slot = ti.atomic_add(cells[c, 0], 1)
-            if slot < cap:
-                cells[c, 1 + slot] = i
-            else:
-                ti.atomic_or(iaux[L.FLAG_BITS], L.CELL_OVERFLOW)
-                iaux[L.FLAG_CELL] = c
-                iaux[L.FLAG_DISC] = i
+            ti.atomic_add(cells[c], 1)
+        cells[nc + n + i] = c
         props[i, L.PXR] = x
         props[i, L.PYR] = y
+    ti.loop_config(serialize=True)
+    for _ in range(1):                       # exclusive prefix sum: cells[c] = start of cell c
+        run = 0
+        for c in range(nc):
+            m = cells[c]
+            if cap > 0 and m > cap:
+                ti.atomic_or(iaux[L.FLAG_BITS], L.CELL_OVERFLOW)
+                iaux[L.FLAG_CELL] = c
+                iaux[L.FLAG_DISC] = m
+            cells[c] = run
+            run += m
+    for i in range(n):                       # scatter; cells[c] moves on to the end of cell c
+        c = cells[nc + n + i]
+        if c >= 0:
+            slot = ti.atomic_add(cells[c], 1)
+            cells[nc + slot] = i
     for i in range(n):
         wlist[1 + i] = 0
         if iaux[L.FLAG_BITS] & L.ERRORS == 0:
@@ -116,9 +131,11 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
                     qy = cy + dyc
                     if qx >= 0 and qx < ncx and qy >= 0 and qy < ncy:
                         c = qy * ncx + qx
-                        m = ti.min(cells[c, 0], cap)
-                        for k in range(m):
-                            j = cells[c, 1 + k]
+                        k0 = 0
+                        if c > 0:
+                            k0 = cells[c - 1]
+                        for k in range(k0, cells[c]):
+                            j = cells[nc + k]
                             if j != i:
                                 dx = state[j, L.SX] - x
                                 dy = state[j, L.SY] - y

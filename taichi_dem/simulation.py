@@ -352,7 +352,7 @@ class Simulation:
                              "give a smaller domain=((xmin, ymin), (xmax, ymax))")
         self._grid = (dom, cell, ncx, ncy)
         # capacities from packing bounds (densest packing of the smallest discs), plus margin
-        cap = self._cellcap_user or int(math.ceil(HEX_DENSITY * (cell + 2 * rmin) ** 2 / (math.pi * rmin ** 2))) + 2
+        cap = int(self._cellcap_user or 0)          # discs per cell: no limit unless asked for
         maxn = self._maxn_user or int(math.ceil(
             HEX_DENSITY * ((rmax + 2 * rmin + skin) ** 2 - rmax ** 2) / rmin ** 2)) + 3
         maxs = self.max_segments_per_disc
@@ -376,7 +376,7 @@ class Simulation:
         self._props = ti.ndarray(real, (n, L.PROPS_W))
         self._nbr = [ti.ndarray(ti.i32, (n, wi)), ti.ndarray(ti.i32, (n, wi))]
         self._hist = [ti.ndarray(real, (n, wh)), ti.ndarray(real, (n, wh))]
-        self._cells = ti.ndarray(ti.i32, (ncx * ncy, cap + 1))
+        self._cells = ti.ndarray(ti.i32, (ncx * ncy + 2 * n,))
         self._wlist = ti.ndarray(ti.i32, (n + 1,))
         rows = restore["wnbr"].shape[0] if restore is not None else self._wall_rows_estimate()
         self._wnbr = [None, None]
@@ -449,6 +449,7 @@ class Simulation:
         geo[L.XMAX], geo[L.YMAX] = dom[1]
         geo[L.CELL], geo[L.NCX], geo[L.NCY] = cell, ncx, ncy
         geo[L.MAXN], geo[L.MAXS], geo[L.NSEG], geo[L.NBODY] = self._maxn, self._maxs, ns, nb
+        geo[L.CELLCAP] = self._cap
         ob = L.NPARAM
         os_ = ob + L.BODY_W * max(nb, 1)
         geo[L.OB], geo[L.OS] = ob, os_
@@ -531,8 +532,8 @@ class Simulation:
             msgs.append(f"disc {i} at {pos(i)} overlaps {what} by more than max_overlap_fraction="
                         f"{self.max_overlap_fraction} of the smaller radius")
         if flags & L.CELL_OVERFLOW:
-            msgs.append(f"cell {int(aux[L.FLAG_CELL])} holds more than cell_capacity={self._cap} discs "
-                        f"(disc {i} at {pos(i)}); pass a larger cell_capacity")
+            msgs.append(f"cell {int(aux[L.FLAG_CELL])} holds {i} discs, more than cell_capacity={self._cap}; "
+                        "pass a larger cell_capacity (or None: no limit)")
         if flags & L.NBR_OVERFLOW:
             msgs.append(f"disc {i} at {pos(i)} has {other} neighbours, more than max_neighbours="
                         f"{self._maxn}; pass a larger max_neighbours")
@@ -694,6 +695,25 @@ class Simulation:
         return dict(kinetic_J=float(out[0]), gravity_potential_J=float(out[1]), elastic_J=float(out[2]),
                     dissipated_J=float(out[3]),
                     body_work_J=[float(e[self._n + b.index]) if e is not None else 0.0 for b in self._bodies])
+
+    def array_bytes(self) -> dict:
+        """Bytes held by the engine's Taichi arrays, by array (state, props, neighbours, history,
+        wall_table, cells, other) and ``total``; ``per_disc`` = total / N.  Excludes the Taichi
+        runtime's own fixed allocation."""
+        self._ensure()
+        item = 8 if current()[1] == "f64" else 4
+
+        def nb(a, size):
+            return int(np.prod(a.shape)) * size
+
+        out = dict(state=sum(nb(a, item) for a in self._state), props=nb(self._props, item),
+                   neighbours=sum(nb(a, 4) for a in self._nbr), history=sum(nb(a, item) for a in self._hist),
+                   wall_table=sum(nb(a, 4) for a in self._wnbr) + sum(nb(a, item) for a in self._whist),
+                   cells=nb(self._cells, 4),
+                   other=nb(self._wlist, 4) + nb(self._eacc, item) + nb(self._geo, item) + nb(self._iaux, 4))
+        out["total"] = sum(out.values())
+        out["per_disc"] = out["total"] / self._n
+        return out
 
     def neighbour_pairs(self) -> np.ndarray:
         """(P, 2) pairs i < j in the current Verlet lists (for checks against brute force)."""

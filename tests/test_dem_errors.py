@@ -113,3 +113,16 @@ def test_bad_domain_and_gravity(taichi_runtime):
     sim.add_discs(x=[[2.0, 0.5]], radius=0.01, density=1.0)
     with pytest.raises(ValueError, match="disc 0 at .* outside the domain"):
         sim.step(1)
+
+
+def test_cell_capacity_guard_names_the_cell(taichi_runtime):
+    # a dense lattice puts about 4 discs in each linked cell (side 2 r_max + skin); a cap of 2 trips
+    td = taichi_runtime
+    x, r = td.fill_region(0.0, 0.0, 0.3, 0.3, 0.01, seed=1)
+    sim = td.Simulation(law=_law(td), gravity=(0.0, 0.0), cell_capacity=2)
+    sim.add_discs(x=x, radius=r, density=1000.0)
+    with pytest.raises(td.DEMError, match=r"cell \d+ holds [3-9] discs, more than cell_capacity=2"):
+        sim.step(1)
+    ok = td.Simulation(law=_law(td), gravity=(0.0, 0.0))      # no limit by default
+    ok.add_discs(x=x, radius=r, density=1000.0)
+    ok.step(1)
