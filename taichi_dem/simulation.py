@@ -58,6 +58,31 @@ def _as_real_array(name, value, shape_tail, n=None):
     return a
 
 
+def _upgrade_v1(data: dict, meta: dict) -> None:
+    """Rewrite, in place, the contact arrays of a format-1 save (segment slots and sqrt(m_eff)
+    inside every disc's rows) into the format-2 layout (per-disc rows of springs only, a wall
+    table for the discs near segments).  Exact: no value is recomputed."""
+    maxn, maxs = int(meta["maxn"]), int(meta["maxs"])
+    law, wall = meta["config"]["law"], meta["config"]["wall_law"]
+    hw = L.hist_width(law.get("rolling_friction", 0.0) > 0 or wall.get("rolling_friction", 0.0) > 0)
+    nbr, hist = data["nbr"], data["hist"]
+    n = nbr.shape[0]
+    near = np.nonzero(nbr[:, maxn + 1] > 0)[0]          # discs with segments, in disc order
+    new_nbr = np.zeros((n, maxn + 2), dtype=np.int32)
+    new_nbr[:, :maxn + 1] = nbr[:, :maxn + 1]
+    new_nbr[:, maxn + 1] = -1
+    new_nbr[near, maxn + 1] = np.arange(near.size)
+    data["nbr"] = new_nbr
+    data["hist"] = np.ascontiguousarray(hist[:, :3 * maxn].reshape(n, maxn, 3)[:, :, :hw].reshape(n, hw * maxn))
+    rows = max(near.size, 1)
+    wnbr = np.zeros((rows, maxs + 1), dtype=np.int32)
+    whist = np.zeros((rows, L.HS_W * maxs))
+    wnbr[:near.size] = nbr[near, maxn + 1:maxn + 2 + maxs]
+    whist[:near.size] = hist[near, 3 * maxn:3 * maxn + L.HS_W * maxs]
+    data["wnbr"], data["whist"] = wnbr, whist
+    meta["config"]["format_version"] = FORMAT_VERSION
+
+
 class Simulation:
     """A 2-D disc DEM simulation (see the package docstring for the API)."""
 
@@ -783,7 +808,9 @@ class Simulation:
             data = {k: z[k] for k in z.files}
         meta = json.loads(str(data["meta"]))
         cfg = meta["config"]
-        if cfg.get("format_version") != FORMAT_VERSION:
+        if cfg.get("format_version") == 1:
+            _upgrade_v1(data, meta)
+        elif cfg.get("format_version") != FORMAT_VERSION:
             raise ValueError(f"{path}: written in save format {cfg.get('format_version')}, this taichi_dem reads "
                              f"format {FORMAT_VERSION}; regenerate the file (a coupled run's bed cache does so "
                              "by itself)")

@@ -1,4 +1,6 @@
 """A settled bed in a box; save, load and continue."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -72,3 +74,26 @@ def test_load_then_add_body_keeps_bed_history(taichi_runtime, tmp_path):
     # the added body touches nothing, so the bed evolves as without it
     np.testing.assert_allclose(sim2.positions(), sim.positions(), rtol=0, atol=1e-12)
     assert np.all(far.force() == 0)
+
+
+def test_format1_save_loads_and_continues_as_the_old_engine_did(taichi_runtime):
+    # tests/data/format1_bed.npz was written by the format-1 engine (segment slots inside each
+    # disc's rows), with a pad pressed into a small bed with rolling resistance; the _after300 file
+    # is what that engine computed over the next 300 steps.  The upgraded state must continue the
+    # same way, bit for bit (the reduced mass it no longer stores is recomputed by the same formula).
+    td = taichi_runtime
+    data = Path(__file__).parent / "data"
+    sim = td.Simulation.load(data / "format1_bed.npz")
+    ref = np.load(data / "format1_bed_after300.npz")
+    pad = sim.bodies[0]
+    t0, top = float(ref["t0"]), float(ref["top"])
+    for k in range(300):                     # the writer's motion: pressed in while turning
+        t = sim.time - t0
+        pad.set_pose(0.15, top + 0.012 - 0.4 * t, 0.2 * t, vy=-0.4, omega=0.2)
+        sim.step(1)
+    assert float(ref["f"][1]) > 10.0         # the pad is loaded
+    np.testing.assert_array_equal(sim.positions(), ref["x"])
+    np.testing.assert_array_equal(sim.velocities(), ref["v"])
+    np.testing.assert_array_equal(sim.spins(), ref["w"])
+    np.testing.assert_array_equal(pad.force(), ref["f"])
+    assert sim.time == float(ref["t"])
