@@ -144,6 +144,70 @@ class CheckpointSection(_Section):
                                         description="simulated time between checkpoints; none: off")
 
 
+class SchedulePhase(_Section):
+    """One phase of the operating cycle (coupling.schedule): rope-rate targets from a trigger on."""
+    name: str = Field(min_length=1, max_length=40, description="phase name (e.g. lift, carry)")
+    start_time_s: Optional[float] = Field(
+        None, ge=0.0, le=600.0,
+        description="start at the first output row at or after this simulated time")
+    start_fill_factor: Optional[float] = Field(
+        None, gt=0.0, le=2.0,
+        description="start at the first output row whose fill factor (payload bank volume / struck "
+                    "capacity) reaches this")
+    start_after_s: Optional[float] = Field(
+        None, ge=0.0, le=600.0,
+        description="start at the first output row this long after the previous phase started "
+                    "(the first phase: after t = 0)")
+    ramp_s: float = Field(0.2, gt=0.0, le=60.0,
+                          description="the rates change linearly to their targets over this time")
+    hoist_speed_m_s: Optional[float] = Field(
+        None, ge=-3.0, le=3.0,
+        description="target rate of the hoist span r4, + pays out, - hauls in (as drive.hoist_speed_m_s); "
+                    "none: held at its value when the phase starts")
+    drag_speed_m_s: Optional[float] = Field(
+        None, ge=-3.0, le=3.0,
+        description="target drag rope speed, + hauls in, - pays out (as drive.drag_speed_m_s); "
+                    "none: held")
+    rigging_rate_rad_s: Optional[float] = Field(
+        None, ge=-1.0, le=1.0,
+        description="target rate of the rigging angle theta5, counter-clockwise + (rigging.theta5_mode "
+                    "prescribed only; with the lip toward the machine a negative rate tilts it up); none: held")
+
+    @model_validator(mode="after")
+    def _one_trigger(self):
+        given = [k for k in ("start_time_s", "start_fill_factor", "start_after_s") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"phase {self.name!r}: give exactly one of start_time_s, start_fill_factor, "
+                             f"start_after_s (got {', '.join(given) or 'none'})")
+        if self.hoist_speed_m_s is None and self.drag_speed_m_s is None and self.rigging_rate_rad_s is None:
+            raise ValueError(f"phase {self.name!r}: give at least one of hoist_speed_m_s, drag_speed_m_s, "
+                             "rigging_rate_rad_s")
+        return self
+
+
+class ScheduleSection(_Section):
+    """The operating cycle after the fill (rope-rate setpoints over the prescribed motion); empty:
+    the mechanism's constant prescribed accelerations for the whole run."""
+    phases: tuple[SchedulePhase, ...] = Field(
+        (), max_length=32, description="phases, started in order (each after the previous one)")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        names = [p.name for p in self.phases]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"phase names must be unique (repeated: {', '.join(dup)})")
+        last = None
+        for p in self.phases:
+            if p.start_time_s is None:
+                continue
+            if last is not None and p.start_time_s < last.start_time_s:
+                raise ValueError(f"phase {p.name!r}: start_time_s {p.start_time_s} s is before phase "
+                                 f"{last.name!r} ({last.start_time_s} s); phases start in order")
+            last = p
+        return self
+
+
 class CouplingConfig(_Section):
     run: RunSection = RunSection()
     mechanism: MechanismSection = MechanismSection()
@@ -154,6 +218,7 @@ class CouplingConfig(_Section):
     coupling: CouplingSection = CouplingSection()
     output: OutputSection = OutputSection()
     checkpoint: CheckpointSection = CheckpointSection()
+    schedule: ScheduleSection = ScheduleSection()
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -177,6 +242,12 @@ def _allowed(model: type[BaseModel], loc: tuple) -> str:
     cls: Any = model
     field = None
     for part in loc:
+        if isinstance(part, int):           # an item of a list/tuple field (schedule.phases.0....)
+            args = [a for a in getattr(cls, "__args__", ()) if a is not Ellipsis]
+            if not args:
+                return ""
+            cls = args[0]
+            continue
         if not (isinstance(cls, type) and issubclass(cls, BaseModel)):
             return ""
         field = cls.model_fields.get(str(part))
@@ -222,7 +293,8 @@ def _format(err: ValidationError) -> list[str]:
         if not loc:
             out.append(msg)
             continue
-        extra = _allowed(CouplingConfig, loc)
+        # an error about a whole list item (schedule.phases.0) has no range of its own
+        extra = "" if isinstance(loc[-1], int) else _allowed(CouplingConfig, loc)
         shown = e.get("input")
         text = f"{path}: {msg} (got {shown!r}"
         text += f"; allowed: {extra})" if extra else ")"

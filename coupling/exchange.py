@@ -110,6 +110,26 @@ class FrontEnd:
         self.state, row = self.stepper.step(self.state, w, dt_s)
         return row
 
+    # -- the loop's per-substep fast path: plain tuples, no row (see CoupledLoop.advance)
+    def pose_tuple(self) -> tuple:
+        """:meth:`pose` as (x_m, y_m, angle_rad, vx_m_s, vy_m_s, omega_rad_s)."""
+        return self.stepper.bucket_pose_tuple(self.state)
+
+    def step_powers(self, fx_N: float, fy_N: float, moment_Nm: float, about_m: tuple,
+                    dt_s: float) -> tuple:
+        """:meth:`step` without building the row: returns (hoist_power_W, drag_power_W), the same
+        values as the row's columns.  The state the step started from is kept (a reference), so
+        the row can still be evaluated afterwards (:meth:`row_before_last_step`)."""
+        w = self._mech.Wrench(fx_N, fy_N, moment_Nm, about_m=about_m)
+        self._before = (self.state, w)
+        self.state, p_h, p_d = self.stepper.advance(self.state, w, dt_s)
+        return p_h, p_d
+
+    def row_before_last_step(self) -> dict:
+        """The row :meth:`step` would have returned for the last :meth:`step_powers` call."""
+        state, w = self._before
+        return self.stepper.evaluate(state, w)
+
     def row(self, wrench: BucketWrench) -> dict:
         """Every mechanism column at the current state under ``wrench`` (no advance)."""
         w = self._mech.Wrench(wrench.fx_N, wrench.fy_N, wrench.moment_Nm, about_m=wrench.about_m)
@@ -142,6 +162,56 @@ class BucketBody:
 
     def wrench(self, about: tuple[float, float]) -> BucketWrench:
         return wrench_from_td(self.body.wrench(about=about), about)
+
+    # -- the loop's per-substep fast path.  Every numpy call after a DEM substep runs with cold
+    # caches (the substep's arrays evict the interpreter's), so these touch as little as possible:
+    # one ``tolist`` of the per-tag sums the substep kernel accumulated, then float arithmetic.
+    def _fast_ready(self) -> bool:
+        sim, body = self.sim, self.body
+        rec = getattr(body, "_rec", None)
+        if rec is None or not hasattr(sim, "_set_body_pose") or not hasattr(sim, "_reduce_wrench"):
+            return False                     # another engine version: use the public API
+        tags = tuple(rec.tag_names)
+        if not 1 <= len(tags) <= 8:
+            return False                     # the summation order below is numpy's for n <= 8
+        self._rec = rec
+        self._tag_ids = tuple(int(i) for i in rec.tag_ids)
+        self._teeth = tags.index(TEETH) if TEETH in tags else None
+        self._centre = None                  # known once the engine has built its grid
+        return True
+
+    def set_pose_tuple(self, p: tuple) -> None:
+        """:meth:`set_pose` from (x, y, angle, vx, vy, omega) floats."""
+        self.sim._set_body_pose(self._rec, p[0], p[1], p[2], p[3], p[4], p[5])
+
+    def wrench_tuple(self, ax: float, ay: float) -> tuple:
+        """:meth:`wrench` about (ax, ay) as (fx, fy, m, teeth fx, teeth fy, teeth m), bit for bit:
+        per tag M_p = M_X - ((p - X) x F)_z, X the domain centre (N m); totals summed in numpy's
+        order for a short reduction (first + (0 + second + ...))."""
+        sim = self.sim
+        if self._centre is None:
+            sim._ensure()
+            dom = sim._grid[0]
+            # the kernel sums moments about the domain centre X (taichi_dem Simulation._reduce_wrench)
+            self._centre = (float(0.5 * (dom[0, 0] + dom[1, 0])), float(0.5 * (dom[0, 1] + dom[1, 1])))
+        acc = sim._tagacc.tolist()
+        ox, oy = ax - self._centre[0], ay - self._centre[1]
+        fx = fy = mz = 0.0
+        first = True
+        teeth = (0.0, 0.0, 0.0)
+        for k, i in enumerate(self._tag_ids):
+            f0, f1, m = acc[i]
+            m = m - (ox * f1 - oy * f0)
+            if first:
+                fx0, fy0, m0 = f0, f1, m
+                first = False
+            else:
+                fx += f0
+                fy += f1
+                mz += m
+            if k == self._teeth:
+                teeth = (f0, f1, m)
+        return (fx0 + fx, fy0 + fy, m0 + mz, teeth[0], teeth[1], teeth[2])
 
 
 def wrench_from_td(w, about) -> BucketWrench:
@@ -205,6 +275,17 @@ class ConstantWrenchDem:
         return BucketWrench(c.fx_N, c.fy_N, c.moment_Nm, c.teeth_fx_N, c.teeth_fy_N,
                             c.teeth_moment_Nm, tuple(about))
 
+    # the fast-path port (so tests drive CoupledLoop's fast path with the real FrontEnd)
+    def _fast_ready(self) -> bool:
+        return True
+
+    def set_pose_tuple(self, p: tuple) -> None:
+        self.poses.append(Pose(*p))
+
+    def wrench_tuple(self, ax: float, ay: float) -> tuple:
+        c = self.constant
+        return (c.fx_N, c.fy_N, c.moment_Nm, c.teeth_fx_N, c.teeth_fy_N, c.teeth_moment_Nm)
+
 
 # --------------------------------------------------------------------------------------------
 # the loop
@@ -240,12 +321,105 @@ class CoupledLoop:
         self.k = int(exchange_every)
         self.dt_s = float(dem.dt_s)
         self.c = LoopCounters()
-        self.last_row: dict = {}
-        self.last_wrench = BucketWrench.zero()
-        self.last_pose: Pose | None = None
+        self._last_row: dict | None = {}
+        self._last_wrench = BucketWrench.zero()
+        self._last_pose: Pose | None = None
+        self._last_fast = None          # (pose tuple, wrench tuple) of the last fast-path substep
+        # the per-substep fast path: k = 1 and both ports speak plain tuples (FrontEnd, BucketBody)
+        self._fast = (self.k == 1
+                      and all(callable(getattr(mech, a, None))
+                              for a in ("pose_tuple", "step_powers", "row_before_last_step"))
+                      and callable(getattr(dem, "_fast_ready", None)) and bool(dem._fast_ready()))
+
+    # what the last exchange handed over; the fast path keeps tuples, objects are built on demand
+    @property
+    def last_row(self) -> dict:
+        if self._last_row is None:
+            self._last_row = self.mech.row_before_last_step()
+        return self._last_row
+
+    @last_row.setter
+    def last_row(self, row: dict) -> None:
+        self._last_row = row
+
+    def _materialise(self) -> None:
+        if self._last_fast is not None:
+            p, w = self._last_fast
+            self._last_fast = None
+            self._last_pose = Pose(*p)
+            self._last_wrench = BucketWrench(w[0], w[1], w[2], w[3], w[4], w[5], (p[0], p[1]))
+
+    @property
+    def last_wrench(self) -> BucketWrench:
+        self._materialise()
+        return self._last_wrench
+
+    @last_wrench.setter
+    def last_wrench(self, w: BucketWrench) -> None:
+        self._materialise()
+        self._last_wrench = w
+
+    @property
+    def last_pose(self) -> Pose | None:
+        self._materialise()
+        return self._last_pose
+
+    @last_pose.setter
+    def last_pose(self, p: Pose | None) -> None:
+        self._materialise()
+        self._last_pose = p
+
+    def _advance_fast(self, n_substeps: int) -> None:
+        """k = 1 with tuple ports: the same exchange and counters as :meth:`advance`'s general path
+        (same values, same order of operations), without per-substep objects or rows."""
+        clock = time.perf_counter
+        dt, c = self.dt_s, self.c
+        pose_t, step_powers = self.mech.pose_tuple, self.mech.step_powers
+        set_pose_t, dem_step, wrench_t = self.dem.set_pose_tuple, self.dem.step, self.dem.wrench_tuple
+        hypot = math.hypot
+        wall_dem = wall_exch = wall_mech = 0.0
+        p = w = None
+        done = 0
+        t_loop0 = clock()
+        while done < n_substeps:
+            t0 = clock()
+            p = pose_t()
+            set_pose_t(p)
+            t1 = clock()
+            dem_step(1)
+            t2 = clock()
+            w = wrench_t(p[0], p[1])
+            t3 = clock()
+            p_h, p_d = step_powers(w[0], w[1], w[2], (p[0], p[1]), dt)
+            t4 = clock()
+            wall_dem += t2 - t1
+            wall_exch += (t1 - t0) + (t3 - t2)
+            wall_mech += t4 - t3
+            # the counters: integrals over the step of max(P, 0), P and |F_teeth| (J, J, N s)
+            c.substeps += 1
+            c.mech_steps += 1
+            c.t_s += dt
+            c.hoist_energy_J += max(p_h, 0.0) * dt
+            c.drag_energy_J += max(p_d, 0.0) * dt
+            c.hoist_net_energy_J += p_h * dt
+            c.drag_net_energy_J += p_d * dt
+            f_cut = hypot(w[3], w[4])
+            c.cutting_impulse_Ns += f_cut * dt
+            if f_cut > 0.0:
+                c.engaged_time_s += dt
+            done += 1
+        if p is not None:
+            self._last_fast = (p, w)
+            self._last_row = None
+        c.wall_dem_s += wall_dem
+        c.wall_exchange_s += wall_exch
+        c.wall_mech_s += wall_mech
+        c.wall_loop_s += clock() - t_loop0
 
     def advance(self, n_substeps: int) -> None:
         """Run ``n_substeps`` DEM substeps (rounded up to whole exchange blocks)."""
+        if self._fast:
+            return self._advance_fast(n_substeps)
         clock = time.perf_counter
         k, dt, c = self.k, self.dt_s, self.c
         done = 0

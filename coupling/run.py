@@ -28,10 +28,11 @@ import yaml
 
 from . import bed as bedmod
 from . import checkpoint as ckpt
-from .bucket import BucketGeometry, default_bucket, payload, to_world
+from .bucket import BucketGeometry, default_bucket, payload, points_in_polygon, to_local, to_world
 from .config import ConfigError, CouplingConfig, load_config, mechanism_dict, resolved_dict
 from .exchange import BucketBody, CoupledLoop, FrontEnd, Pose
 from .recorder import Recorder, atomic_savez, atomic_write_json, atomic_write_text
+from .schedule import OperatingSchedule
 
 log = logging.getLogger("coupling.run")
 
@@ -81,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             model = mech.model_from_dict(mech_raw)
         except (ValueError, TypeError) as exc:        # mech.ConfigError is a ValueError
             raise ConfigError([f"mechanism ({cfg.mechanism.config}): {exc}"]) from None
+        check_schedule(cfg, model)
         out = Path(args.out) if args.out else Path("runs") / cfg.run.name
         resume_from = None
         if args.resume:
@@ -108,6 +110,22 @@ def physics_digest(cfg: CouplingConfig) -> str:
     d["run"].pop("name")
     d["bed"].pop("cache_dir")
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def check_schedule(cfg: CouplingConfig, model) -> None:
+    """The schedule sets prescribed rates: refuse it where the mechanism integrates them instead."""
+    phases = cfg.schedule.phases
+    if not phases:
+        return
+    if model.cfg.mode != "prescribed":
+        raise ConfigError([f"schedule.phases: rope-rate setpoints act on the prescribed rope motion, but the "
+                           f"mechanism's mode is {model.cfg.mode!r} (use mechanism.overrides "
+                           "motors.setpoints for winch commands, or mode: prescribed)"])
+    free = model.cfg.rigging.theta5_mode == "free"
+    for k, ph in enumerate(phases):
+        if free and ph.rigging_rate_rad_s is not None:
+            raise ConfigError([f"schedule.phases.{k}.rigging_rate_rad_s: the rigging hangs free "
+                               "(mechanism rigging.theta5_mode: free); its rate cannot be set"])
 
 
 def _setup_logging(quiet: bool) -> None:
@@ -211,6 +229,8 @@ class CoupledRun:
         self.loop = CoupledLoop(self.front, self.dem, cfg.coupling.exchange_every)
         self.sched = make_schedule(cfg, float(sim.dt))
         self.pose0, self.spec = pose0, spec
+        # the operating cycle after the fill: rope-rate setpoints applied once per output row
+        self.schedule = OperatingSchedule(cfg.schedule.phases, self.sched.substeps_per_row * float(sim.dt))
 
     def _build_dem(self, bed_sim_path, spec, pose0: Pose):
         """The settled bed (with its contact history) plus the bucket as a kinematic body."""
@@ -268,7 +288,8 @@ class CoupledRun:
                    cutting_moment_Nm=w.teeth_moment_Nm, payload_discs=float(n_in),
                    tip_x_m=float(tip[0]), tip_y_m=float(tip[1]), dem_substep=float(loop.c.substeps),
                    max_overlap_ratio=bedmod.max_overlap_ratio(positions, self.radii,
-                                                              self._segments_world(pose)))
+                                                              self._segments_world(pose)),
+                   **self._outside_contacts(positions, pose))
         if self.sim.track_energy:
             # the bed's energy ledger (taichi_dem Simulation.energies), J; the bucket is the last body
             e = self.sim.energies()
@@ -276,6 +297,38 @@ class CoupledRun:
                        bed_elastic_J=e["elastic_J"], bed_dissipated_J=e["dissipated_J"],
                        bucket_work_on_bed_J=e["body_work_J"][-1])
         return row
+
+    def _outside_contacts(self, positions, pose: Pose) -> dict:
+        """Columns ``outside_contact_discs`` and ``outside_contact_kg``: discs touching a bucket segment
+        (distance to it < radius) whose centres lie outside the payload region, and their mass: the bed
+        under the bucket, or discs lodged on its outside or teeth (carried, not counted as payload)."""
+        none = dict(outside_contact_discs=0.0, outside_contact_kg=0.0)
+        segs = to_world(self.geo.vertices_m, pose.x_m, pose.y_m, pose.angle_rad)[self.geo.segments]
+        r_max = float(self.radii.max())
+        lo, hi = segs.reshape(-1, 2).min(axis=0) - r_max, segs.reshape(-1, 2).max(axis=0) + r_max
+        near = np.nonzero(np.all((positions >= lo) & (positions <= hi), axis=1))[0]
+        if not len(near):
+            return none
+        a, b = segs[:, 0], segs[:, 1]
+        e = b - a
+        p = positions[near][:, None, :]
+        u = np.clip(np.sum((p - a) * e, axis=2) / np.sum(e * e, axis=1), 0.0, 1.0)
+        d = np.linalg.norm(a + u[..., None] * e - p, axis=2).min(axis=1)   # distance to the nearest segment, m
+        touch = near[d < self.radii[near]]
+        if not len(touch):
+            return none
+        local = to_local(positions[touch], pose.x_m, pose.y_m, pose.angle_rad)
+        out = touch[~points_in_polygon(local, self.geo.inner_polygon_m)]
+        return dict(outside_contact_discs=float(len(out)), outside_contact_kg=float(self.masses[out].sum()))
+
+    def _apply_schedule(self, t_s: float, fill_m3: float) -> None:
+        """Start the schedule phases due at this output row and set the prescribed accelerations
+        for the next row interval (coupling.schedule); nothing before the first phase starts."""
+        st = self.front.state
+        acc = self.schedule.update(t_s, fill_m3 / self.geo.capacity_m3,
+                                   (st.r4_dot_m_s, st.r6_dot_m_s, st.omega5_rad_s))
+        if acc is not None:
+            self.front.stepper.set_prescribed_accelerations(*acc)
 
     def _segments_world(self, pose: Pose) -> np.ndarray:
         """(S, 2, 2) end points of the bed walls and the bucket's segments, world frame."""
@@ -361,6 +414,7 @@ class CoupledRun:
         rec.write_csv(self.out / "timeseries.csv")
         state = dict(physics_digest=physics_digest(self.cfg), row_index=row_index,
                      loop=self.loop.state_dict(), recorder=rec.state_dict(),
+                     schedule=self.schedule.state_dict(),
                      seed=self.cfg.run.seed,      # the only random draws are the (cached) bed's
                      jit_compile_s=self.jit_compile_s, dem_ms_per_substep=self.dem_ms,
                      wall_before_s=self.wall_before_s + (time.perf_counter() - self.t_start))
@@ -386,6 +440,7 @@ class CoupledRun:
             else:
                 st = ckpt.load_state(resume_from)
                 self.loop.load_state_dict(st["loop"])
+                self.schedule.load_state_dict(st.get("schedule"))
                 rec = Recorder.from_state_dict(st["recorder"])
                 row_index = int(st["row_index"])
                 self.jit_compile_s = float(st["jit_compile_s"])
@@ -442,6 +497,10 @@ class CoupledRun:
         sched, loop = self.sched, self.loop
         n_particles = self.n_discs
         self.out_wall = dict(rows_s=0.0, vtk_s=0.0, gif_s=0.0, checkpoint_s=0.0)
+        if row_index == 0 and not resumed:
+            self._apply_schedule(self.front.state.t_s, 0.0)         # a phase may start at t = 0
+        elif len(rec):                                              # resumed: the rates of its last row
+            self._apply_schedule(float(rec.column("t_s")[-1]), float(rec.column("fill_m3")[-1]))
         # JIT: the first exchange block compiles the stepping, pose and wrench kernels
         if row_index == 0 and not resumed:
             t0 = time.perf_counter()
@@ -459,7 +518,10 @@ class CoupledRun:
                 done_in_row = 0
                 t0 = time.perf_counter()
                 positions = self.sim.positions()
-                rec.append(self._row(positions))
+                row = self._row(positions)
+                self._apply_schedule(row["t_s"], row["fill_m3"])     # phases due now, rates to the next row
+                row["schedule_phase"] = float(self.schedule.active)
+                rec.append(row)
                 n = i + 1
                 t1 = time.perf_counter()
                 if sched.rows_per_vtk and n % sched.rows_per_vtk == 0:
@@ -582,6 +644,7 @@ class CoupledRun:
             "bed_surface_y_m": self.bed.surface_y_m,
             "initial_tip_m": self._tip0.tolist(),
             "peaks": peaks,
+            "schedule": self.schedule.summary(),
             "geometry": self.model.resolved_geometry(),
         }
         for k, v in list(s.items()):

@@ -51,8 +51,11 @@ FAMILY_NOTES = {
                "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d.",
     "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, and the bench cut "
                    "of `python -m coupling.scaling` from its scaling.csv.",
-    "coupled": "The coupled run `python -m coupling.run` (configs/smoke.yaml with --quick, configs/bench.yaml "
-               "otherwise, or --coupled-run DIR), checked from its timeseries.csv and summary.json.",
+    "coupled": "The coupled run `python -m coupling.run` (configs/smoke_carry.yaml with --quick, "
+               "configs/bench_carry.yaml otherwise, or --coupled-run DIR), checked from its timeseries.csv and "
+               "summary.json: the bench cut, then the operating schedule (config section `schedule`) hauls the "
+               "hoist in with the drag held and tilts the bucket back, and stops it, so that it hangs at rest "
+               "on the ropes with its payload.",
 }
 
 def _parser() -> argparse.ArgumentParser:
@@ -67,7 +70,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scaling-csv", help="scaling.csv of `python -m coupling.scaling` for case 5 "
                                          "(default: runs/scaling/scaling.csv)")
     p.add_argument("--coupled-run", help="an existing coupling.run folder for case 6 (default: run "
-                                         "configs/smoke.yaml with --quick, configs/bench.yaml otherwise)")
+                                         "configs/smoke_carry.yaml with --quick, configs/bench_carry.yaml otherwise)")
     p.add_argument("--coupled-config", help="coupled-run config to run for case 6")
     p.add_argument("--paper-config", help="mechanism config for case 1 (default configs/marion7620.yaml)")
     p.add_argument("--arch", default="cpu", help="Taichi arch for the DEM cases (default cpu)")

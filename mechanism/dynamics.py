@@ -81,14 +81,15 @@ class NewtonEulerSystem:
         self._indptr = self.A.indptr.astype(np.intc)
         self._lu_opts = dict(DiagPivotThresh=1.0, ColPerm="NATURAL", PanelSize=10, Relax=1,
                              SymmetricMode=True)
+        self.b = np.zeros(n)
+        self.n_fixed = len(fixed)
+        self._filled = True                    # A and b hold the last assembled values
         try:
             from scipy.sparse.linalg._dsolve import _superlu
             self._gstrf = _superlu.gstrf
             self._factor()                     # probe once
         except Exception:                      # pragma: no cover - depends on scipy internals
             self._gstrf = None
-        self.b = np.zeros(n)
-        self.n_fixed = len(fixed)
 
     # ------------------------------------------------------------------
     def assemble(self, q, known, wrench, motor_forces=(0.0, 0.0)):
@@ -185,6 +186,24 @@ class NewtonEulerSystem:
             fixed_vals.append(1.0)
         if self.motors:
             fixed_vals += [-c4, -s4, -c6, -s6]
+        b = [0.0, m4 * g, 0.5 * r4 * m4 * g * c4, -wrench.fx_N, m5 * g - wrench.fy_N,
+             -ML + damp + (I5 * al5_k if not self.free else 0.0), 0.0, m6 * g, 0.5 * r6 * m6 * g * c6]
+        if self.motors:
+            b += [float(motor_forces[0]), float(motor_forces[1])]
+        for i in range(self.n):
+            b[i] -= g0[i]
+        # kept as floats for the block elimination; A and b (numpy) are filled on demand
+        self._last = (fixed_vals, zcols_vals, b, (c4, s4, c6, s6))
+        self._filled = False
+        ctx = dict(zbase=zbase, zmap=zmap, al4_0=al4_0, al6_0=al6_0, q=q,
+                   D=(dx, dy), P5=(px, py), m4=m4, m6=m6, ML=ML)
+        return ctx
+
+    def _fill(self):
+        """Write the last assembled values into the CSC matrix ``A`` and the vector ``b``."""
+        if self._filled:
+            return
+        fixed_vals, zcols_vals, bl, _ = self._last
         vals = self._vals
         vals[: self.n_fixed] = fixed_vals
         k0 = self.n_fixed
@@ -192,26 +211,61 @@ class NewtonEulerSystem:
             vals[k0:k0 + self.n] = col
             k0 += self.n
         self.A.data[self.perm] = vals
-        b = self.b
-        b[0] = 0.0
-        b[1] = m4 * g
-        b[2] = 0.5 * r4 * m4 * g * c4
-        b[3] = -wrench.fx_N
-        b[4] = m5 * g - wrench.fy_N
-        b[5] = -ML + damp + (I5 * al5_k if not self.free else 0.0)
-        b[6] = 0.0
-        b[7] = m6 * g
-        b[8] = 0.5 * r6 * m6 * g * c6
-        if self.motors:
-            b[9], b[10] = motor_forces
-        for i in range(self.n):
-            b[i] -= g0[i]
-        ctx = dict(zbase=zbase, zmap=zmap, al4_0=al4_0, al6_0=al6_0, q=q,
-                   D=(dx, dy), P5=(px, py), m4=m4, m6=m6, ML=ML)
-        return ctx
+        self.b[:] = bl
+        self._filled = True
+
+    def _eliminate(self):
+        """Solve the last assembled system by block elimination on its fixed pattern (floats only,
+        no sparse factorisation: ~10x cheaper than SuperLU at this size, the same x to rounding).
+
+        With c = b - Z z (Z: the dense columns of the unknown accelerations z, module docstring):
+        rows 3, 4 give F65 = c3,4 + F54; rows 2 and 8 (moments of links 4 and 6) then give F54
+        from a 2x2 system; rows 0, 1 give F34 = c0,1 - F54 and rows 6, 7 F16 = c6,7 + F65.  The
+        remaining rows (5 with free theta5, 9 and 10 with motors) are linear in z: since the F are
+        linear in c, F = F(b) - sum_k z_k F(Z_k), and those rows give an m x m system (m <= 3) for
+        z.  With theta5 prescribed, row 5 then gives the holding couple tau5 (its coefficient 1)."""
+        fixed_vals, zcols, b, (c4, s4, c6, s6) = self._last
+        a2x, a2y = fixed_vals[4], fixed_vals[5]          # row 2: -r4 s4, r4 c4
+        rhoy, mrhox, hy, mhx = fixed_vals[10:14]          # row 5: rhoy, -rhox, hy, -hx
+        a8x, a8y = fixed_vals[18], fixed_vals[19]        # row 8: r6 s6, -r6 c6
+        det = a2x * a8y - a2y * a8x
+        if det == 0.0:
+            raise np.linalg.LinAlgError("Newton-Euler system singular (rope moment rows dependent)")
+
+        def forces(c):
+            d8 = c[8] - a8x * c[3] - a8y * c[4]
+            f54x = (c[2] * a8y - a2y * d8) / det
+            f54y = (a2x * d8 - a8x * c[2]) / det
+            f65x, f65y = c[3] + f54x, c[4] + f54y
+            return [c[0] - f54x, c[1] - f54y, f54x, f54y, f65x, f65y, c[6] + f65x, c[7] + f65y]
+
+        def row5(f):
+            return rhoy * f[4] + mrhox * f[5] + hy * f[2] + mhx * f[3]
+
+        extra = ([5] if self.free else []) + ([9, 10] if self.motors else [])
+        lin = {5: row5, 9: lambda f: -c4 * f[0] - s4 * f[1], 10: lambda f: -c6 * f[6] - s6 * f[7]}
+        f = forces(b)
+        m = len(zcols)
+        z = []
+        if m:
+            fz = [forces(col) for col in zcols]
+            M = [[zcols[k][e] - lin[e](fz[k]) for k in range(m)] for e in extra]
+            r = [b[e] - lin[e](f) for e in extra]
+            z = _small_solve(M, r)
+            for k in range(m):
+                fk, zk = fz[k], z[k]
+                f = [f[i] - zk * fk[i] for i in range(8)]
+        x = f + [0.0] * (self.n - 8)
+        for k, col_index in enumerate(self.zcols):
+            x[col_index] = z[k]
+        if not self.free:                                # row 5 holds tau5 with coefficient 1
+            c5 = b[5] - sum(z[k] * zcols[k][5] for k in range(m))
+            x[Q5] = c5 - row5(f)
+        return np.array(x)
 
     def _factor(self):
         """LU factors of the current values of A (SuperLU, natural column order)."""
+        self._fill()
         if self._gstrf is None:
             return spla.splu(self.A, permc_spec="NATURAL")
         return self._gstrf(self.n, self.A.nnz, self.A.data, self._indices, self._indptr,
@@ -221,9 +275,10 @@ class NewtonEulerSystem:
         """Assemble and solve; returns (x, accelerations dict, ctx)."""
         ctx = self.assemble(q, known, wrench, motor_forces)
         if self.solver == "dense":
+            self._fill()
             x = np.linalg.solve(self.A.toarray(), self.b)
-        else:
-            x = self._factor().solve(self.b)
+        else:                      # the sparse path: block elimination on the known pattern
+            x = self._eliminate()
         z = list(ctx["zbase"])
         al4, al6 = ctx["al4_0"], ctx["al6_0"]
         zi = (Q5, R4DD, R6DD)
@@ -237,7 +292,31 @@ class NewtonEulerSystem:
 
     def dense_solve(self):
         """The same system solved densely (for the sparse == dense test)."""
+        self._fill()
         return np.linalg.solve(self.A.toarray(), self.b)
+
+    def superlu_solve(self):
+        """The same system solved by SuperLU on the CSC pattern (cross-check of the elimination)."""
+        return self._factor().solve(self.b)
+
+
+def _small_solve(M, r):
+    """Gaussian elimination with partial pivoting of the m x m system M z = r (m <= 3, floats)."""
+    m = len(r)
+    M = [list(row) + [r[i]] for i, row in enumerate(M)]
+    for c in range(m):
+        p = max(range(c, m), key=lambda i: abs(M[i][c]))
+        if M[p][c] == 0.0:
+            raise np.linalg.LinAlgError("Newton-Euler system singular (acceleration rows)")
+        M[c], M[p] = M[p], M[c]
+        for i in range(c + 1, m):
+            f = M[i][c] / M[c][c]
+            for j in range(c, m + 1):
+                M[i][j] -= f * M[c][j]
+    z = [0.0] * m
+    for i in range(m - 1, -1, -1):
+        z[i] = (M[i][m] - sum(M[i][j] * z[j] for j in range(i + 1, m))) / M[i][i]
+    return z
 
 
 def boom_statics(model, F34, hoist_tension):

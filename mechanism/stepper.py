@@ -113,6 +113,14 @@ class Stepper:
             self.setpoints = Setpoints(cfg.motors.setpoints)
         p = cfg.prescribed
         self.known = (p.hoist_accel_m_s2, p.drag_accel_m_s2, p.alpha5_rad_s2)
+        # constants read every step, looked up once (the model is frozen)
+        self._origin_local = tuple(cfg.bucket.origin_local_m)
+        self._projection = cfg.integration.method != "rk45"
+
+    def set_prescribed_accelerations(self, hoist_m_s2, drag_m_s2, alpha5_rad_s2):
+        """Replace the prescribed r4'', r6'' (m/s^2) and alpha5 (rad/s^2) from the next step on
+        (where they are not unknowns); the coupling's operating schedule calls this per output row."""
+        self.known = (float(hoist_m_s2), float(drag_m_s2), float(alpha5_rad_s2))
 
     # ------------------------------------------------------------------ state
     def state_at(self, r4, r6, th5, r4d=0.0, r6d=0.0, om5=0.0, t=0.0, th4=None, th6=None):
@@ -158,8 +166,14 @@ class Stepper:
         raise ValueError("no hanging equilibrium of theta5 found near initial.theta5_deg")
 
     def bucket_pose(self, state: FrontEndState) -> BucketPose:
+        return BucketPose(*self.bucket_pose_tuple(state))
+
+    def bucket_pose_tuple(self, state: FrontEndState) -> tuple:
+        """:meth:`bucket_pose` as a plain tuple (x_m, y_m, angle_rad, vx_m_s, vy_m_s, omega_rad_s),
+        for the coupled loop's per-substep exchange (no object built).  Drag hitch D = F + r6 e6
+        and its velocity r6' e6 + r6 omega6 n6 (m, m/s); the bucket origin D + R(theta5) origin_local
+        moves with v_D + omega5 k x (origin - D)."""
         m = self.model
-        bk = m.cfg.bucket
         th5, om5 = state.theta5_rad, state.omega5_rad_s
         c5, s5 = math.cos(th5), math.sin(th5)
         c6, s6 = math.cos(state.theta6_rad), math.sin(state.theta6_rad)
@@ -167,10 +181,9 @@ class Stepper:
         dx, dy = m.fairlead_m[0] + r6 * c6, m.fairlead_m[1] + r6 * s6
         vdx = state.r6_dot_m_s * c6 - r6 * state.omega6_rad_s * s6
         vdy = state.r6_dot_m_s * s6 + r6 * state.omega6_rad_s * c6
-        u, w = bk.origin_local_m
+        u, w = self._origin_local
         ox, oy = u * c5 - w * s5, u * s5 + w * c5
-        return BucketPose(dx + ox, dy + oy, th5 + m.bucket_angle_offset_rad,
-                          vdx - om5 * oy, vdy + om5 * ox, om5)
+        return (dx + ox, dy + oy, th5 + m.bucket_angle_offset_rad, vdx - om5 * oy, vdy + om5 * ox, om5)
 
     # ------------------------------------------------------------------ dynamics
     def _motor_forces(self, state):
@@ -253,6 +266,27 @@ class Stepper:
         else:
             new = self._step_projection(state, acc, dt)
         return new, row
+
+    def advance(self, state: FrontEndState, wrench: Wrench, dt_s: float):
+        """:meth:`step` without the row: ``(new_state, hoist_power_W, drag_power_W)``, the same
+        numbers as ``step``'s state and row columns bit for bit (same solve, same formulas), for the
+        coupled loop, which needs only the winch powers every substep (the full row is evaluated
+        at output times).  Winch power = tension x haul-in speed (module docstring of dynamics):
+        P_h = -T_h v_T, T_h = -F34 . e4, v_T = r4' - r3 omega4; P_d = -T_d r6', T_d = -F16 . e6 (W)."""
+        dt = float(dt_s)
+        if not dt > 0:
+            raise ValueError(f"dt_s must be > 0 (got {dt_s})")
+        mf, _ = self._motor_forces(state)
+        x, acc, _ = self.ne.solve(state.q(), self.known, wrench, mf)
+        th4, th6 = state.theta4_rad, state.theta6_rad
+        Th = -(float(x[F34X]) * math.cos(th4) + float(x[F34Y]) * math.sin(th4))
+        Td = -(float(x[F16X]) * math.cos(th6) + float(x[F16Y]) * math.sin(th6))
+        vT = state.r4_dot_m_s - self.model.sheave_radius_m * state.omega4_rad_s
+        if self._projection:
+            new = self._step_projection(state, acc, dt)
+        else:
+            new = self._step_rk45(state, wrench, dt)
+        return new, -Th * vT, -Td * state.r6_dot_m_s
 
     def _step_projection(self, s, acc, dt):
         m = self.model

@@ -245,6 +245,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
     ob = _i(geo, L.OB)
     os_ = _i(geo, L.OS)
     ovl = geo[L.OVL]
+    damp = geo[L.DAMP]
     k_n = geo[L.K_N]
     c_n = geo[L.CN]
     k_t = geo[L.K_T]
@@ -383,6 +384,15 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
             vx = vxi + (fx * props[i, L.PIM] + gx) * dt
             vy = vyi + (fy * props[i, L.PIM] + gy) * dt
             w = wi + tq * props[i, L.PII] * dt
+            if damp > 0.0:
+                # background drag -gamma m v (bed preparation), implicit: v / (1 + gamma dt)
+                f = 1.0 / (1.0 + damp * dt)
+                if ti.static(energy):
+                    ed += 0.5 * mi * (vx * vx + vy * vy) * (1.0 - f * f) \
+                        + 0.25 * mi * ri * ri * w * w * (1.0 - f * f)      # KE removed, J (I = m r^2/2)
+                vx *= f
+                vy *= f
+                w *= f
             x = xi_ + vx * dt
             y = yi + vy * dt
             dst[i, L.SX] = x

@@ -91,7 +91,7 @@ class Simulation:
                  domain=None, dt_fraction: float = 1.0 / 25.0, skin: float | None = None,
                  max_overlap_fraction: float = 0.25, max_neighbours: int | None = None,
                  max_segments_per_disc: int = 6, cell_capacity: int | None = None,
-                 track_energy: bool = False):
+                 track_energy: bool = False, background_damping_per_s: float = 0.0):
         if current() is None:
             raise RuntimeError("call taichi_dem.init(arch, precision) before building a Simulation")
         if not isinstance(law, LinearSpringDashpot):
@@ -125,6 +125,8 @@ class Simulation:
         self.max_segments_per_disc = int(max_segments_per_disc)
         self._cellcap_user = cell_capacity
         self.track_energy = bool(track_energy)
+        self._damp = 0.0
+        self.background_damping_per_s = background_damping_per_s
         self._domain_user = None
         if domain is not None:
             d = np.asarray(domain, dtype=np.float64)
@@ -243,6 +245,23 @@ class Simulation:
         h = Body(self, rec)
         self._handles.append(h)
         return h
+
+    @property
+    def background_damping_per_s(self) -> float:
+        """gamma [1/s] of a drag force -gamma m v (and torque -gamma I omega) on every disc: zero for
+        physics, set while preparing a bed to damp the slow collective modes of a deep bed that the
+        contact dashpots barely touch (the 'global damping' of bed preparation, e.g. LAMMPS's
+        fix viscous); its work counts as dissipated."""
+        return self._damp
+
+    @background_damping_per_s.setter
+    def background_damping_per_s(self, value: float) -> None:
+        v = float(value)
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"background_damping_per_s={value!r} must be >= 0 (1/s)")
+        if v != self._damp:
+            self._damp = v
+            self._geo_dirty = True
 
     # ------------------------------------------------------------------ derived model quantities
     @property
@@ -475,6 +494,7 @@ class Simulation:
         geo[L.CELL], geo[L.NCX], geo[L.NCY] = cell, ncx, ncy
         geo[L.MAXN], geo[L.MAXS], geo[L.NSEG], geo[L.NBODY] = self._maxn, self._maxs, ns, nb
         geo[L.CELLCAP] = self._cap
+        geo[L.DAMP] = self._damp
         ob = L.NPARAM
         os_ = ob + L.BODY_W * max(nb, 1)
         geo[L.OB], geo[L.OS] = ob, os_
@@ -764,7 +784,7 @@ class Simulation:
                     dt_fraction=self.dt_fraction, skin=self._skin_user,
                     max_overlap_fraction=self.max_overlap_fraction, max_neighbours=self._maxn_user,
                     max_segments_per_disc=self.max_segments_per_disc, cell_capacity=self._cellcap_user,
-                    track_energy=self.track_energy,
+                    track_energy=self.track_energy, background_damping_per_s=self._damp,
                     domain=None if self._domain_user is None else self._domain_user.tolist(),
                     precision=current()[1])
 
@@ -821,7 +841,8 @@ class Simulation:
                   domain=cfg["domain"], dt_fraction=cfg["dt_fraction"], skin=cfg["skin"],
                   max_overlap_fraction=cfg["max_overlap_fraction"], max_neighbours=meta["maxn"],
                   max_segments_per_disc=meta["maxs"], cell_capacity=cfg["cell_capacity"],
-                  track_energy=cfg["track_energy"])
+                  track_energy=cfg["track_energy"],
+                  background_damping_per_s=cfg.get("background_damping_per_s", 0.0))
         st = data["state"]
         sim._x, sim._v, sim._w = st[:, :2].copy(), st[:, 2:4].copy(), st[:, 4].copy()
         sim._r, sim._rho = data["radius"], data["density"]

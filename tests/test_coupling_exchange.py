@@ -30,6 +30,7 @@ def test_constant_wrench_gives_the_mechanism_only_result(k):
     dt, n_mech = 2.0e-4, 60
     front = FrontEnd(mech, mech.Stepper(model))
     loop = CoupledLoop(front, ConstantWrenchDem(W, dt), exchange_every=k)
+    assert loop._fast == (k == 1)            # k = 1 takes the tuple fast path (no row per step)
     rows_loop = []
     for _ in range(n_mech):
         loop.advance(k)

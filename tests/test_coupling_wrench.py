@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from coupling.bucket import SHELL, TEETH, to_world
-from coupling.exchange import BucketBody, CoupledLoop, Pose, ScriptedMechanism
+from coupling.exchange import BucketBody, BucketWrench, CoupledLoop, Pose, ScriptedMechanism
 
 K_N = 2.0e6      # N/m
 G = 9.81
@@ -93,3 +93,52 @@ def test_tip_of_a_turned_frame_lands_where_the_pose_says(taichi_runtime):
     assert np.allclose(f / np.linalg.norm(f), -n, atol=1e-6)      # pushes the body away from the disc
     # lever arm ~0.95 m along the segment
     assert w.moment_Nm == pytest.approx(0.95 * np.dot(f, -n) * -1.0, rel=2e-2)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.4])
+def test_fast_wrench_and_pose_equal_the_public_api_bit_for_bit(taichi_runtime, angle):
+    """The loop's per-substep fast path (tuples read from the engine's per-tag sums) hands over
+    exactly what ``body.wrench(about)`` and ``body.set_pose`` would."""
+    td = taichi_runtime
+    sim, body, origin, _ = _scene(td, angle)
+    dem = BucketBody(sim, body)
+    assert dem._fast_ready()
+    sim.step(20)
+    for about in (origin, (origin[0] + 0.37, origin[1] - 1.3), (0.0, 0.0)):
+        got = dem.wrench_tuple(*about)
+        ref = dem.wrench(about)
+        assert got == (ref.fx_N, ref.fy_N, ref.moment_Nm, ref.teeth_fx_N, ref.teeth_fy_N,
+                       ref.teeth_moment_Nm)
+        assert any(v != 0.0 for v in got)
+    p = (origin[0] + 0.01, origin[1] - 0.002, angle + 0.01, 0.5, -0.1, 0.2)
+    dem.set_pose_tuple(p)
+    assert body.pose == p
+
+
+def test_fast_and_general_loop_paths_agree(taichi_runtime):
+    """CoupledLoop's k = 1 fast path and its general path give the same trajectory, counters and
+    last wrench for a scripted bucket pressing into resting discs."""
+    td = taichi_runtime
+    runs = []
+    for fast in (True, False):
+        sim, body, origin, _ = _scene(td, 0.4)
+        mech = ScriptedMechanism(lambda t: Pose(origin[0], origin[1] - 0.05 * t, 0.4, 0.0, -0.05, 0.0))
+        loop = CoupledLoop(mech, BucketBody(sim, body), exchange_every=1)
+        assert not loop._fast                       # a scripted mechanism has no tuple port
+        if fast:                                    # give it one, same semantics
+            mech.pose_tuple = lambda: tuple(vars(mech.pose()).values())
+
+            def step_powers(fx, fy, m, about, dt, mech=mech):
+                mech.step(BucketWrench(fx, fy, m, 0.0, 0.0, 0.0, about), dt)
+                return 0.0, 0.0
+            mech.step_powers = step_powers
+            mech.row_before_last_step = lambda: {}
+            loop = CoupledLoop(mech, BucketBody(sim, body), exchange_every=1)
+            assert loop._fast
+        loop.advance(150)
+        runs.append((sim.positions(), [(w.fx_N, w.fy_N, w.moment_Nm) for w in mech.wrenches],
+                     loop.c.cutting_impulse_Ns, loop.c.engaged_time_s, loop.last_wrench.teeth_fx_N))
+    a, b = runs
+    np.testing.assert_array_equal(a[0], b[0])
+    assert a[1] == b[1] and a[2:] == b[2:]
+    assert a[2] > 0

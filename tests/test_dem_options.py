@@ -68,3 +68,27 @@ def test_vtk_output_has_the_disc_fields(taichi_runtime, tmp_path):
         assert name in text
     assert sim.contact_force_magnitudes().max() > 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp")]
+
+
+def test_background_damping_decays_free_motion_and_counts_as_dissipated(taichi_runtime):
+    # a free disc under drag -gamma m v: v_n = v0 / (1 + gamma dt)^n -> v0 exp(-gamma t), same for
+    # the spin; the kinetic energy it loses is booked as dissipated; zero damping leaves it alone
+    td = taichi_runtime
+    law = td.LinearSpringDashpot(k_n=1e5, restitution=0.5, friction=0.5)
+    sim = td.Simulation(law=law, gravity=(0.0, 0.0), thickness_m=0.1, domain=((-1, -1), (1, 1)),
+                        track_energy=True, background_damping_per_s=20.0)
+    sim.add_discs(x=[[0.0, 0.0]], radius=[0.01], density=2000.0, v=[[0.01, 0.0]], omega=[3.0])
+    e0 = sim.energies()
+    n = sim.advance(0.05)
+    f = (1.0 + 20.0 * sim.dt) ** -n
+    assert sim.velocities()[0, 0] == pytest.approx(0.01 * f, rel=1e-9)
+    assert sim.spins()[0] == pytest.approx(3.0 * f, rel=1e-9)
+    assert f == pytest.approx(np.exp(-20.0 * 0.05), rel=0.01)
+    e1 = sim.energies()
+    assert e0["kinetic_J"] - e1["kinetic_J"] == pytest.approx(e1["dissipated_J"], rel=1e-9)
+    sim.background_damping_per_s = 0.0
+    v = sim.velocities().copy()
+    sim.advance(0.01)
+    np.testing.assert_array_equal(sim.velocities(), v)
+    with pytest.raises(ValueError, match="background_damping_per_s"):
+        sim.background_damping_per_s = -1.0

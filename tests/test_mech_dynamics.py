@@ -169,3 +169,22 @@ def test_sparse_solve_equals_dense(free, motors):
     A = ne.A.toarray()
     np.testing.assert_allclose(A @ x, ne.b, rtol=1e-10, atol=1e-5)
     assert ne.A.nnz < A.size                         # genuinely sparse
+
+
+@pytest.mark.parametrize("free", [False, True])
+@pytest.mark.parametrize("motors", [False, True])
+def test_block_elimination_equals_superlu(free, motors):
+    """The sparse path's block elimination gives SuperLU's solution of the same CSC system to
+    rounding, at the initial state and at a loaded, turned one."""
+    m = variant("free" if free else "prescribed", mode="motors" if motors else "prescribed")
+    st = mech.Stepper(m)
+    s0 = st.initial_state()
+    ne = NewtonEulerSystem(m, free, motors, "splu")
+    for s, w in ((s0, mech.Wrench()), (st.state_at(s0.r4_m + 3.0, s0.r6_m - 5.0, s0.theta5_rad + 0.3,
+                                                    0.4, -1.1, 0.05), mech.Wrench(-2e5, 7e4, -3e4, about_m=(55.0, -2.0)))):
+        mf = (4e5, 2e5) if motors else (0.0, 0.0)
+        x, _, _ = ne.solve(s.q(), st.known, w, mf)
+        xs = ne.superlu_solve()
+        scale = np.abs(xs).max()
+        np.testing.assert_allclose(x, xs, rtol=0, atol=1e-12 * scale)
+        assert scale > 1e4

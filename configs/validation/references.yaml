@@ -235,8 +235,8 @@ coupled.bed_packing:
   unit: "-"
   why_tolerance: "physical bounds for a settled frictional disc bed"
 coupled.carry_support:
-  source: "Static equilibrium of bucket, rigging and payload hanging on the ropes: -(F54y + F56y) = (m_bucket + m_payload) g"
+  source: "Static equilibrium of bucket, rigging and payload hanging at rest on the ropes (Newton's first law on link 5): -(F54y + F56y) = (m_bucket + m_payload) g, m_payload = mass of the discs whose centres lie in the bucket's payload region; carry window: after the run's last schedule phase has ramped down plus 0.3 s, bucket >= 1 m above the bed, teeth force <= 5 % of its peak (coupling/validation/coupled.py)"
   compare: value
-  rel_tol: 0.1
+  rel_tol: 0.03
   unit: N
-  why_tolerance: "10%: inertia of the moving bucket and payload discs not all resting on the bucket"
+  why_tolerance: "3%: about a quarter of the payload's weight in the shipped carry runs (payload ~10 % of the 26-27 t hung), so a payload whose weight does not reach the ropes fails; discs lodged on the teeth or the outside of the shell hang on the bucket without being counted as payload (1-2 % of the hung weight, column outside_contact_kg)"

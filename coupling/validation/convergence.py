@@ -29,6 +29,9 @@ def _from_scaling_csv(path: Path) -> tuple[list[float], list[float], dict]:
             raise KeyError(f"{path}: column {c!r} missing")
     r, f = cols["disc_radius_m"], cols["mean_cutting_resistance_N"]
     ok = np.isfinite(r) & np.isfinite(f)
+    if "simulated_time_s" in cols:       # only the rungs that ran the full window (the same cut)
+        t = cols["simulated_time_s"]
+        ok &= np.isfinite(t) & (t >= 0.99 * np.nanmax(np.where(ok, t, np.nan)))
     order = np.argsort(-r[ok])
     shown = path.relative_to(REPO) if path.resolve().is_relative_to(REPO) else path
     return list(r[ok][order]), list(f[ok][order]), {"source": str(shown), "rungs_with_data": int(ok.sum()),

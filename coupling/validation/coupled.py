@@ -12,10 +12,16 @@ energy and dissipation (contact damping and friction).  When the run records the
 accounting (columns ``bed_dissipated_J``, ``bed_potential_J``, ``bed_kinetic_J``, optionally
 ``bed_elastic_J``), the work on the bed is also checked against it.
 
-Carrying: while the bucket holds its payload clear of the bed (teeth force small, payload near its
-maximum), the ropes hold bucket, rigging and payload: vertical rope support on link 5,
--(F54y + F56y) (F_ij is the force link i exerts on link j), equals (m_bucket + m_payload) g up to the
-inertia of the moving bucket (static equilibrium, Newton's first law).
+Carrying: the run's operating schedule (config section ``schedule``, coupling.schedule) lifts the
+bucket out of the bed after the fill and stops it; once its last phase has ramped down and the
+payload has settled (``CARRY_SETTLE_S``), with the bucket's lowest point at least ``CARRY_CLEARANCE_M``
+above the bed's initial surface and the teeth force at most 5 % of its peak, the bucket hangs at rest
+and the ropes hold bucket, rigging and payload: the vertical rope support on link 5,
+-(F54y + F56y) (F_ij is the force link i exerts on link j; N), equals (m_bucket + m_payload) g
+(static equilibrium of link 5 and its load, Newton's first law; m_payload = mass of the discs whose
+centres lie in the bucket's payload region, coupling.bucket.payload).  The rope side comes from the
+mechanism's Newton-Euler solve under the DEM wrench, the weight side from counting discs, so the case
+checks that the payload's weight reaches the ropes through the contacts.
 """
 from __future__ import annotations
 
@@ -29,6 +35,8 @@ from .report import Measured
 from .runner import Context, case_group
 
 G = 9.81
+CARRY_SETTLE_S = 0.3        # s after the last schedule phase's ramp before the carry window opens
+CARRY_CLEARANCE_M = 1.0     # m, lowest bucket point above the bed's initial surface while carrying
 
 
 def _trapz(y: np.ndarray, t: np.ndarray) -> float:
@@ -39,7 +47,7 @@ def _coupled_run(ctx: Context) -> tuple[Path, Path, list[str]]:
     """The run folder to validate: ``--coupled-run DIR`` if given, else run the config now."""
     given = ctx.options.get("coupled_run")
     cfg = Path(ctx.options.get("coupled_config") or
-               REPO / "configs" / ("smoke.yaml" if ctx.quick else "bench.yaml"))
+               REPO / "configs" / ("smoke_carry.yaml" if ctx.quick else "bench_carry.yaml"))
     overrides = list(ctx.options.get("coupled_set") or [])
     if given:
         return Path(given), cfg, overrides
@@ -85,7 +93,8 @@ def bench(ctx: Context) -> dict[str, Measured]:
     summary = read_json(run_dir / "summary.json")
     need(ts, "t_s", "hoist_power_W", "drag_power_W", "load_power_W", "payload_kg", "F54y_N", "F56y_N",
          "r4_m", "r6_m", "r4_dot_m_s", "r6_dot_m_s", "theta4_rad", "theta5_rad", "theta6_rad",
-         "omega4_rad_s", "omega5_rad_s", "omega6_rad_s", "cutting_resistance_N")
+         "omega4_rad_s", "omega5_rad_s", "omega6_rad_s", "cutting_resistance_N", "bucket_fy_N",
+         "bucket_y_m", "bucket_angle_rad", "hoist_tension_N", "drag_tension_N")
     model = _model_for(cfg_path, overrides)
     t = ts["t_s"]
     shown = run_dir.relative_to(REPO) if run_dir.is_relative_to(REPO) else run_dir.name
@@ -137,10 +146,10 @@ def bench(ctx: Context) -> dict[str, Measured]:
     cut = ts["cutting_resistance_N"]
     pk = ts["payload_kg"]
     m5 = float(model.cfg.bucket.mass_kg)
-    carry = (pk >= 0.8 * np.nanmax(pk)) & (cut <= 0.05 * max(np.nanmax(cut), 1e-9)) & (np.nanmax(pk) > 0)
+    support = -(ts["F54y_N"] + ts["F56y_N"])             # N, vertical rope force on link 5
+    weight = (m5 + pk) * G                                # N, bucket + rigging + counted payload
+    carry, why_not, window = _carry_rows(run_dir, ts, summary)
     fig, ax = plotting.new(2, 1, size=(7, 6), sharex=True)
-    support = -(ts["F54y_N"] + ts["F56y_N"])
-    weight = (m5 + pk) * G
     ax[0, 0].plot(t, support / 1e3, label="rope support -(F54y + F56y)")
     ax[0, 0].plot(t, weight / 1e3, label="(m_bucket + payload) g")
     if "hoist_tension_N" in ts:
@@ -157,19 +166,69 @@ def bench(ctx: Context) -> dict[str, Measured]:
         if isinstance(m, Measured):
             m.figures.append(path)
     if carry.sum() >= 3:
+        n = int(carry.sum())
+        mp = float(np.mean(pk[carry]))
+        sup, wt = float(np.mean(support[carry])), float(np.mean(weight[carry]))
+        detail = dict(run, carrying_rows=n, window_s=window, bucket_mass_kg=m5, payload_kg=mp,
+                      payload_weight_N=mp * G,
+                      # the part of the rope support beyond the empty bucket's weight, per payload weight
+                      rope_support_beyond_bucket_per_payload_weight=(sup - m5 * G) / max(mp * G, 1e-9),
+                      # the DEM side alone: the discs' vertical push on the bucket per payload weight
+                      disc_load_per_payload_weight=float(-np.mean(ts["bucket_fy_N"][carry]))
+                      / max(mp * G, 1e-9),
+                      support_standard_error_N=float(np.std(support[carry]) / np.sqrt(n)),
+                      mean_hoist_tension_N=float(np.mean(ts["hoist_tension_N"][carry])),
+                      mean_drag_tension_N=float(np.mean(ts["drag_tension_N"][carry])),
+                      mean_teeth_force_N=float(np.mean(cut[carry])))
+        if "outside_contact_discs" in ts:
+            detail["outside_contact_discs_mean"] = float(np.mean(ts["outside_contact_discs"][carry]))
+        if "outside_contact_kg" in ts:
+            lodged = float(np.mean(ts["outside_contact_kg"][carry]))
+            detail["outside_contact_kg_mean"] = lodged
+            # the same balance with the lodged discs' weight added (they hang on the bucket too)
+            detail["support_per_weight_with_lodged_discs"] = sup / ((m5 + mp + lodged) * G)
         out["coupled.carry_support"] = Measured(
-            float(np.mean(support[carry])), dict(run, carrying_rows=int(carry.sum()), bucket_mass_kg=m5,
-                                                 payload_kg=float(np.mean(pk[carry]))),
-            reference_value=float(np.mean(weight[carry])), figures=[path],
-            note=f"hoist tension / payload weight while carrying: "
-                 f"{np.mean(ts['hoist_tension_N'][carry]) / max(np.mean(pk[carry]) * G, 1e-9):.2f}")
+            sup, detail, reference_value=wt, figures=[path],
+            note=f"payload {mp:.0f} kg ({100 * mp / (m5 + mp):.1f} % of the hung mass); rope support beyond "
+                 f"the empty bucket's weight / payload weight = {detail['rope_support_beyond_bucket_per_payload_weight']:.3f}; "
+                 f"hoist tension / (bucket + payload) weight = {detail['mean_hoist_tension_N'] / wt:.3f} "
+                 "(the drag rope and the rope angles carry the rest). Discs lodged on the outside of the "
+                 "shell or on the teeth (column outside_contact_discs) are carried but not counted as payload.")
     else:
         out["coupled.carry_support"] = Measured(
             None, dict(run, max_payload_kg=float(np.nanmax(pk))), figures=[path],
-            note="the run never carries: no rows with payload >= 80% of its maximum and the teeth force "
-                 "<= 5% of its peak.")
+            note=f"the run never carries: {why_not}")
     out["coupled.bed_packing"] = _bed_packing(run_dir, run, ctx)
     return out
+
+
+def _carry_rows(run_dir: Path, ts: dict, summary: dict):
+    """(mask of the rows where the bucket hangs at rest with its payload, why none, [t0, t1] s)."""
+    t = ts["t_s"]
+    none = np.zeros(t.size, dtype=bool)
+    started = [p for p in (summary.get("schedule") or []) if p.get("start_s") is not None]
+    if not started:
+        return none, ("no schedule phase started (config section schedule: the run only digs)"), None
+    last = started[-1]
+    t0 = float(last["start_s"]) + float(last["ramp_s"]) + CARRY_SETTLE_S
+    rows = t >= t0
+    cut = ts["cutting_resistance_N"]
+    rows &= cut <= 0.05 * max(float(np.nanmax(cut)), 1e-9)
+    rows &= ts["payload_kg"] > 0
+    f = run_dir / "bed_initial.npz"
+    surf = summary.get("bed_surface_y_m")
+    if f.is_file() and surf is not None:
+        with np.load(f) as z:
+            local = np.vstack([z["bucket_vertices_m"], z["teeth_vertices_m"]])
+        c, s_ = np.cos(ts["bucket_angle_rad"]), np.sin(ts["bucket_angle_rad"])
+        # lowest world y of the bucket's outline: y = y_o + sin(a) u + cos(a) v (bucket frame -> world)
+        low = np.min(ts["bucket_y_m"][:, None] + s_[:, None] * local[None, :, 0] + c[:, None] * local[None, :, 1],
+                     axis=1)
+        rows &= low >= float(surf) + CARRY_CLEARANCE_M
+    if not rows.any():
+        return none, (f"no row after t = {t0:.2f} s (last phase {last['name']!r} ramped down + {CARRY_SETTLE_S} s) "
+                      f"with the bucket {CARRY_CLEARANCE_M} m clear of the bed, the teeth free and a payload"), None
+    return rows, "", [round(float(t[rows][0]), 3), round(float(t[rows][-1]), 3)]
 
 
 def _bed_packing(run_dir: Path, run: dict, ctx: Context):
