@@ -303,6 +303,7 @@ class LoopCounters:
     drag_net_energy_J: float = 0.0
     cutting_impulse_Ns: float = 0.0  # integral of |F_teeth| dt
     engaged_time_s: float = 0.0      # time with |F_teeth| > 0
+    cutting_peak_N: float = 0.0      # largest |F_teeth| of any exchange (not only output rows)
     # wall-clock split (not part of the physics; kept across a resume)
     wall_dem_s: float = 0.0
     wall_exchange_s: float = 0.0
@@ -407,6 +408,8 @@ class CoupledLoop:
             c.cutting_impulse_Ns += f_cut * dt
             if f_cut > 0.0:
                 c.engaged_time_s += dt
+                if f_cut > c.cutting_peak_N:
+                    c.cutting_peak_N = f_cut
             done += 1
         if p is not None:
             self._last_fast = (p, w)
@@ -470,6 +473,7 @@ class CoupledLoop:
             c.cutting_impulse_Ns += f_cut * h
             if f_cut > 0.0:
                 c.engaged_time_s += h
+                c.cutting_peak_N = max(c.cutting_peak_N, f_cut)
             self.last_row, self.last_wrench, self.last_pose = row, w, pose
             done += k
         c.wall_loop_s += clock() - t_loop0

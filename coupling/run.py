@@ -159,7 +159,9 @@ def make_schedule(cfg: CouplingConfig, dt_s: float) -> Schedule:
     k = cfg.coupling.exchange_every
     per_row = max(k, int(round(cfg.run.output_interval_s / (dt_s * k))) * k)
     row_dt = per_row * dt_s
-    n_rows = max(1, int(math.ceil(cfg.run.duration_s / row_dt - 1e-9)))
+    # as many rows as output intervals in the duration: a row is a whole number of substeps, so
+    # the simulated time differs from duration_s by at most half a substep per row
+    n_rows = max(1, int(round(cfg.run.duration_s / cfg.run.output_interval_s)))
 
     def every(interval):
         return None if interval is None else max(1, int(round(interval / row_dt)))
@@ -638,7 +640,8 @@ class CoupledRun:
             "specific_energy_kWh_per_bcm": (energy / J_PER_KWH / bank_m3) if bank_m3 > 0 else None,
             "mean_cutting_resistance_N": (c.cutting_impulse_Ns / c.engaged_time_s
                                           if c.engaged_time_s > 0 else 0.0),
-            "peak_cutting_resistance_N": float(cut.max()) if len(cut) else 0.0,
+            # the largest of any substep's exchange (the output rows sample it)
+            "peak_cutting_resistance_N": max(c.cutting_peak_N, float(cut.max()) if len(cut) else 0.0),
             "teeth_engaged_time_s": c.engaged_time_s,
             "max_overlap_ratio": float(a["max_overlap_ratio"].max()) if "max_overlap_ratio" in a and len(t) else None,
             "bed_surface_y_m": self.bed.surface_y_m,

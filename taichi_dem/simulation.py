@@ -10,6 +10,7 @@ import json
 import math
 import os
 import tempfile
+import zipfile
 
 import numpy as np
 
@@ -431,22 +432,25 @@ class Simulation:
         if restore is not None:
             state = restore["state"]
             props[:, L.PXR:L.PYR + 1] = restore["xref"]
-        self._state[0].from_numpy(state.astype(self._np_real()))
-        self._props.from_numpy(props.astype(self._np_real()))
+        self._state[0].from_numpy(np.ascontiguousarray(state, dtype=self._np_real()))
+        self._props.from_numpy(np.ascontiguousarray(props, dtype=self._np_real()))
+        del state, props
+        if restore is not None:
+            restore.pop("state")
         self._built = True
         self._pack_geometry()
         if restore is not None:
-            self._nbr[0].from_numpy(restore["nbr"].astype(np.int32))
-            self._hist[0].from_numpy(restore["hist"].astype(self._np_real()))
-            self._wnbr[0].from_numpy(restore["wnbr"].astype(np.int32))
-            self._whist[0].from_numpy(restore["whist"].astype(self._np_real()))
-            self._wlist.from_numpy(restore["wlist"].astype(np.int32))
-            self._eacc.from_numpy(restore["eacc"].astype(self._np_real()))
+            # each saved array goes to the device and is dropped (no dtype copy when it already fits)
+            for dst, key, dtype in ((self._nbr[0], "nbr", np.int32), (self._hist[0], "hist", self._np_real()),
+                                    (self._wnbr[0], "wnbr", np.int32), (self._whist[0], "whist", self._np_real()),
+                                    (self._wlist, "wlist", np.int32), (self._eacc, "eacc", self._np_real())):
+                dst.from_numpy(np.ascontiguousarray(restore.pop(key), dtype=dtype))
             self._geo_dirty = restore.get("geo_dirty", False)
         else:
             self._nbr[0].fill(0)
             self._hist[0].fill(0)
             self._rebuild()
+        self._x = self._v = self._w = None       # the device holds the state from here on
 
     def _wall_rows_estimate(self) -> int:
         """Initial rows of the wall-contact table: one layer of the smallest discs along every
@@ -792,8 +796,6 @@ class Simulation:
         """Write the whole state (discs, contact history, walls, bodies and their poses, time) to
         ``path`` (.npz), atomically: a temp file in the same folder, then os.replace."""
         self._ensure()
-        st = self._state[self._cur].to_numpy().astype(np.float64)
-        props = self._props.to_numpy().astype(np.float64)
         bodies = [dict(index=b.index, seg_start=b.seg_start, seg_stop=b.seg_stop,
                        tag_names=[str(t) for t in b.tag_names], tag_ids=list(b.tag_ids),
                        radius_m=b.radius_m, static=b.static, pose=list(b.pose),
@@ -801,18 +803,26 @@ class Simulation:
         meta = dict(config=self._config(), bodies=bodies, tags=[[b, str(t)] for b, t in self._tags],
                     steps=self._steps, t0=self._t0, dt=self._dt_cached, body_disp=self._body_disp,
                     rebuilds=self.rebuilds, maxn=self._maxn, maxs=self._maxs)
+        f64 = lambda a: np.asarray(a, dtype=np.float64)
+        # (name, thunk): each array is copied off the device only while it is written, so saving
+        # costs one array's host copy at a time, not the whole state's (np.load reads the .npz)
+        items = [("meta", lambda: np.array(json.dumps(meta))),
+                 ("state", lambda: f64(self._state[self._cur].to_numpy())),
+                 ("xref", lambda: f64(self._props.to_numpy()[:, L.PXR:L.PYR + 1])),
+                 ("radius", lambda: self._r), ("density", lambda: self._rho),
+                 ("nbr", lambda: self._nbr[0].to_numpy()), ("hist", lambda: f64(self._hist[0].to_numpy())),
+                 ("wlist", lambda: self._wlist.to_numpy()), ("wnbr", lambda: self._wnbr[0].to_numpy()),
+                 ("whist", lambda: f64(self._whist[0].to_numpy())), ("eacc", lambda: f64(self._eacc.to_numpy())),
+                 ("seg_local", lambda: self._seg_local), ("seg_int", lambda: self._seg_int),
+                 ("tagacc", lambda: self._tagacc)]
         path = os.fspath(path)
         folder = os.path.dirname(os.path.abspath(path))
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp_", suffix=".npz")
         try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, meta=np.array(json.dumps(meta)), state=st, xref=props[:, L.PXR:L.PYR + 1],
-                         radius=self._r, density=self._rho, nbr=self._nbr[0].to_numpy(),
-                         hist=self._hist[0].to_numpy().astype(np.float64), wlist=self._wlist.to_numpy(),
-                         wnbr=self._wnbr[0].to_numpy(),
-                         whist=self._whist[0].to_numpy().astype(np.float64),
-                         eacc=self._eacc.to_numpy().astype(np.float64), seg_local=self._seg_local,
-                         seg_int=self._seg_int, tagacc=self._tagacc)
+            with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
+                for name, get in items:
+                    with z.open(name + ".npy", "w", force_zip64=True) as out:
+                        np.lib.format.write_array(out, np.asanyarray(get()), allow_pickle=False)
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
@@ -844,7 +854,8 @@ class Simulation:
                   track_energy=cfg["track_energy"],
                   background_damping_per_s=cfg.get("background_damping_per_s", 0.0))
         st = data["state"]
-        sim._x, sim._v, sim._w = st[:, :2].copy(), st[:, 2:4].copy(), st[:, 4].copy()
+        sim._x, sim._v, sim._w = st[:, :2], st[:, 2:4], st[:, 4]        # views; dropped after the build
+        del st
         sim._r, sim._rho = data["radius"], data["density"]
         sim._seg_local, sim._seg_int = data["seg_local"].reshape(-1, 4), data["seg_int"].reshape(-1, 4)
         sim._tags = [(int(b), t) for b, t in meta["tags"]]
@@ -856,9 +867,9 @@ class Simulation:
             sim._handles.append(Wall(sim, rec) if rec.static else Body(sim, rec))
         sim._steps, sim._t0 = int(meta["steps"]), float(meta["t0"])   # time = t0 + steps dt, as before
         sim.rebuilds = int(meta["rebuilds"])
-        sim._build(restore=dict(state=st, xref=data["xref"], nbr=data["nbr"], hist=data["hist"],
-                                wnbr=data["wnbr"], whist=data["whist"], wlist=data["wlist"],
-                                eacc=data["eacc"]))
+        restore = {k: data.pop(k) for k in ("state", "xref", "nbr", "hist", "wnbr", "whist", "wlist", "eacc")}
+        sim._build(restore=restore)
+        del restore
         sim._dt_cached = float(meta["dt"])
         sim._body_disp = float(meta["body_disp"])
         sim._pack_geometry()

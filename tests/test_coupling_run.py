@@ -65,7 +65,8 @@ def test_smoke_run_writes_every_column_and_file(smoke_run):
     assert s["status"] == "ok"
     assert 100 <= s["n_discs"] <= 1000
     assert s["substeps"] * s["dt_s"] == pytest.approx(s["simulated_time_s"], rel=1e-9)
-    assert s["simulated_time_s"] >= 0.3 - 1e-9
+    # duration 0.3 s as 30 output rows (0.01 s) of whole substeps: within half a substep per row
+    assert abs(s["simulated_time_s"] - 0.3) <= 0.5 * s["dt_s"] * 30 + 1e-12
     for col in ("hoist_tension_N", "drag_tension_N", "cutting_fx_N", "bucket_moment_Nm"):
         assert col in s["peaks"] and math.isfinite(s["peaks"][col]["value"])
     # the peak is the recorded extreme, at its recorded time

@@ -227,7 +227,7 @@ coupled.bed_energy:
   compare: value
   rel_tol: 0.05
   unit: J
-  why_tolerance: "5%, sampling of the output rows"
+  why_tolerance: "5%: the work is the DEM's per-substep ledger, but semi-implicit Euler books each contact's power at the start of its step, so the split between work, dissipation and energy rise carries an O(dt) error that adds up over a violent 6 s dig-and-carry (3% on the blade test of tests/test_dem_bodies.py)"
 coupled.bed_packing:
   source: "As granular.packing_fraction: between frictional random loose jamming of discs (~0.77; Shundyak, van Hecke & van Saarloos, PRE 75, 010301, 2007) and hexagonal packing 0.9069; frictionless random close packing 0.82-0.84 (Berryman 1983; O'Hern et al. 2003)"
   compare: range

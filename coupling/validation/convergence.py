@@ -31,7 +31,7 @@ def _from_scaling_csv(path: Path) -> tuple[list[float], list[float], dict]:
     ok = np.isfinite(r) & np.isfinite(f)
     if "simulated_time_s" in cols:       # only the rungs that ran the full window (the same cut)
         t = cols["simulated_time_s"]
-        ok &= np.isfinite(t) & (t >= 0.99 * np.nanmax(np.where(ok, t, np.nan)))
+        ok &= np.isfinite(t) & (t >= 0.9 * np.nanmax(np.where(ok, t, np.nan)))
     order = np.argsort(-r[ok])
     shown = path.relative_to(REPO) if path.resolve().is_relative_to(REPO) else path
     return list(r[ok][order]), list(f[ok][order]), {"source": str(shown), "rungs_with_data": int(ok.sum()),

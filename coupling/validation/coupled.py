@@ -134,7 +134,15 @@ def bench(ctx: Context) -> dict[str, Measured]:
     if all(c in ts for c in bed_cols):
         cols = bed_cols + (("bed_elastic_J",) if "bed_elastic_J" in ts else ())
         d_bed = sum(float(ts[c][-1] - ts[c][0]) for c in cols)
-        out["coupled.bed_energy"] = Measured(-W_load, dict(run, bed_energy_rise_plus_dissipation_J=d_bed),
+        if "bucket_work_on_bed_J" in ts:
+            # the DEM's own ledger: the bucket's work on the discs summed every substep (exact in the
+            # discrete scheme), not the output rows' load power, whose trapezoid misses the impacts
+            w_bed = float(ts["bucket_work_on_bed_J"][-1] - ts["bucket_work_on_bed_J"][0])
+            how = "bucket_work_on_bed_J (per-substep DEM ledger)"
+        else:
+            w_bed, how = -W_load, "trapezoid of load_power_W over the output rows"
+        out["coupled.bed_energy"] = Measured(w_bed, dict(run, bed_energy_rise_plus_dissipation_J=d_bed,
+                                                         work_from=how, work_from_rows_J=-W_load),
                                              reference_value=d_bed)
     else:
         out["coupled.bed_energy"] = RuntimeError(
