@@ -59,6 +59,38 @@ def _as_real_array(name, value, shape_tail, n=None):
     return a
 
 
+class _LazyArrays(dict):
+    """The arrays of an open .npz, each read from the file on first access; ``pop`` hands one over
+    without keeping it, so a load holds at most one saved array besides the engine's."""
+
+    def __init__(self, z):
+        super().__init__()
+        self._z, self._keys = z, set(z.files)
+
+    def __missing__(self, key):
+        if key not in self._keys:
+            raise KeyError(key)
+        value = self[key] = self._z[key]
+        return value
+
+    def pop(self, key, *default):
+        if dict.__contains__(self, key):
+            self._keys.discard(key)
+            return dict.pop(self, key)
+        if key in self._keys:
+            self._keys.discard(key)
+            return self._z[key]
+        if default:
+            return default[0]
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+
 def _upgrade_v1(data: dict, meta: dict) -> None:
     """Rewrite, in place, the contact arrays of a format-1 save (segment slots and sqrt(m_eff)
     inside every disc's rows) into the format-2 layout (per-disc rows of springs only, a wall
@@ -700,7 +732,7 @@ class Simulation:
             st = np.zeros((self._x.shape[0], L.STATE_W))
             st[:, :2], st[:, 2:4], st[:, 4] = self._x, self._v, self._w
             return st
-        return self._state[self._cur].to_numpy().astype(np.float64)
+        return np.asarray(self._state[self._cur].to_numpy(), dtype=np.float64)   # no second copy in f64
 
     def positions(self) -> np.ndarray:
         """Disc centres (N, 2) [m]."""
@@ -835,10 +867,15 @@ class Simulation:
         bodies come back (their handles via ``sim.walls`` and ``sim.bodies``); more may be added
         before the next step."""
         with np.load(os.fspath(path), allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
+            return cls._load_from(z, path)
+
+    @classmethod
+    def _load_from(cls, z, path) -> "Simulation":
+        data = _LazyArrays(z)          # each array read from the file when the build needs it
         meta = json.loads(str(data["meta"]))
         cfg = meta["config"]
         if cfg.get("format_version") == 1:
+            data = {k: z[k] for k in z.files}
             _upgrade_v1(data, meta)
         elif cfg.get("format_version") != FORMAT_VERSION:
             raise ValueError(f"{path}: written in save format {cfg.get('format_version')}, this taichi_dem reads "
@@ -867,7 +904,10 @@ class Simulation:
             sim._handles.append(Wall(sim, rec) if rec.static else Body(sim, rec))
         sim._steps, sim._t0 = int(meta["steps"]), float(meta["t0"])   # time = t0 + steps dt, as before
         sim.rebuilds = int(meta["rebuilds"])
-        restore = {k: data.pop(k) for k in ("state", "xref", "nbr", "hist", "wnbr", "whist", "wlist", "eacc")}
+        restore = _LazyArrays(z) if isinstance(data, _LazyArrays) else {
+            k: data.pop(k) for k in ("state", "xref", "nbr", "hist", "wnbr", "whist", "wlist", "eacc")}
+        if isinstance(restore, _LazyArrays):
+            restore["state"] = data.pop("state")      # already read for the host views above
         sim._build(restore=restore)
         del restore
         sim._dt_cached = float(meta["dt"])
