@@ -53,12 +53,15 @@ def _segment_near(geo: ti.template(), g, x, y, rc):
 
 
 @ti.kernel
-def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old: nd,
-            whist_old: nd, nbr_new: nd, hist_new: nd, wnbr_new: nd, whist_new: nd, geo: nd,
-            iaux: nd, wlist: nd, n: ti.i32, rolling: ti.template()) -> ti.i32:
-    """Linked cells (cell >= largest diameter + skin, discs counting-sorted by cell), then each disc's sorted Verlet list of
-    partners within r_i + r_j + skin, and a wall-table row for each disc with segments within
-    r_i + skin, carrying the tangential and rolling history across by matching partner ids.
+def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, whist_old: nd,
+            wnbr_new: nd, whist_new: nd, geo: nd, iaux: nd, wlist: nd, n: ti.i32,
+            rolling: ti.template()) -> ti.i32:
+    """Linked cells (cell >= largest diameter + skin, discs counting-sorted by cell), then each
+    disc's sorted Verlet list of partners within r_i + r_j + skin, and a wall-table row for each
+    disc with segments within r_i + skin, carrying the tangential and rolling history across by
+    matching partner ids.  A disc's list and history are rebuilt in place (each disc reads only its
+    own old row, copied first into a local array of NBR_CAP slots), so they are not double-buffered;
+    the small wall table is.
 
     Returns flags | (number of discs near segments << 8); WALL_OVERFLOW asks the host for a larger
     wall table (nothing is written to it then) and to call again."""
@@ -118,7 +121,15 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
             cells[nc + slot] = i
     for i in range(n):
         wlist[1 + i] = 0
+        cells[nc + n + i] = nbr[i, maxn + 1]        # the old wall slot, read again below
         if iaux[L.FLAG_BITS] & L.ERRORS == 0:
+            nold = nbr[i, 0]
+            ids_old = ti.Vector([0] * L.NBR_CAP, dt=ti.i32)
+            h_old = ti.Vector([0.0] * (L.NBR_CAP * hw))
+            for b in range(nold):
+                ids_old[b] = nbr[i, 1 + b]
+                for q in ti.static(range(hw)):
+                    h_old[hw * b + q] = hist[i, hw * b + q]
             x = state[i, L.SX]
             y = state[i, L.SY]
             ri = state[i, L.SR]
@@ -142,31 +153,29 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
                                 rc = ri + state[j, L.SR] + skin
                                 if dx * dx + dy * dy < rc * rc:
                                     if cnt < maxn:
-                                        nbr_new[i, 1 + cnt] = j
+                                        nbr[i, 1 + cnt] = j
                                     cnt += 1
             if cnt > maxn:
                 _set_flag(iaux, L.NBR_OVERFLOW, i, cnt)
                 cnt = maxn
             # insertion sort: a deterministic order makes force sums reproducible
             for a in range(1, cnt):
-                v = nbr_new[i, 1 + a]
+                v = nbr[i, 1 + a]
                 b = a - 1
-                while b >= 0 and nbr_new[i, 1 + b] > v:
-                    nbr_new[i, 2 + b] = nbr_new[i, 1 + b]
+                while b >= 0 and nbr[i, 1 + b] > v:
+                    nbr[i, 2 + b] = nbr[i, 1 + b]
                     b -= 1
-                nbr_new[i, 2 + b] = v
-            nbr_new[i, 0] = cnt
+                nbr[i, 2 + b] = v
+            nbr[i, 0] = cnt
             # carry history: match partner ids in the old list
-            nold = nbr_old[i, 0]
             for a in range(cnt):
-                j = nbr_new[i, 1 + a]
+                j = nbr[i, 1 + a]
                 for q in ti.static(range(hw)):
-                    hist_new[i, hw * a + q] = 0.0
+                    hist[i, hw * a + q] = 0.0
                 for b in range(nold):
-                    if nbr_old[i, 1 + b] == j:
+                    if ids_old[b] == j:
                         for q in ti.static(range(hw)):
-                            hist_new[i, hw * a + q] = hist_old[i, hw * b + q]
-            nbr_new[i, maxn + 1] = -1
+                            hist[i, hw * a + q] = h_old[hw * b + q]
             # segments near the disc: counted here, listed in the wall table below
             scnt = 0
             for s in range(nseg):
@@ -177,20 +186,29 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
             wlist[1 + i] = scnt
     # compact list of discs near segments, in disc order (serial: deterministic wall-table rows);
     # in place, since the write index never passes the read index
+    # (counted first: on a WALL_OVERFLOW nothing is changed, so the call can be repeated)
     ti.loop_config(serialize=True)
     for _ in range(1):
         w = 0
         for i in range(n):
             if wlist[1 + i] > 0:
-                wlist[1 + w] = i
                 w += 1
-        wlist[0] = w
         if w > wcap:
             ti.atomic_or(iaux[L.FLAG_BITS], L.WALL_OVERFLOW)
+            wlist[0] = w
+        elif iaux[L.FLAG_BITS] & L.ERRORS == 0:
+            w = 0
+            for i in range(n):
+                if wlist[1 + i] > 0:
+                    wlist[1 + w] = i
+                    w += 1
+                else:
+                    nbr[i, maxn + 1] = -1
+            wlist[0] = w
     for a in range(wlist[0]):
         if iaux[L.FLAG_BITS] & (L.ERRORS | L.WALL_OVERFLOW) == 0:
             i = wlist[1 + a]
-            nbr_new[i, maxn + 1] = a
+            nbr[i, maxn + 1] = a
             x = state[i, L.SX]
             y = state[i, L.SY]
             ri = state[i, L.SR]
@@ -200,7 +218,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr_old: nd, hist_old: nd, wnbr_old
                     wnbr_new[a, 1 + scnt] = s
                     scnt += 1
             wnbr_new[a, 0] = scnt
-            so = nbr_old[i, maxn + 1]            # this disc's row in the old table, -1 if none
+            so = cells[nc + n + i]               # this disc's row in the old table, -1 if none
             sold = 0
             if so >= 0 and so < wnbr_old.shape[0]:
                 sold = wnbr_old[so, 0]

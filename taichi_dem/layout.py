@@ -46,6 +46,7 @@ PROPS_W = 4
 # [xi, mr, fx, fy, cx, cy] (spring, rolling moment, force on the segment N, contact point m).
 # Keeping these out of the per-disc rows keeps the rows of the many discs far from any wall short.
 HS_W = 6
+NBR_CAP = 64    # most neighbour slots a disc may have (the in-place rebuild copies its row locally)
 
 
 def hist_width(rolling: bool) -> int:

@@ -435,6 +435,9 @@ class Simulation:
         maxs = self.max_segments_per_disc
         self._cap, self._maxn, self._maxs = cap, maxn, maxs
         self._rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
+        if maxn > L.NBR_CAP:
+            raise ValueError(f"{maxn} neighbour slots per disc (radius ratio {rmax / rmin:.3g}) exceed the "
+                             f"engine's {L.NBR_CAP}; pass max_neighbours <= {L.NBR_CAP} or a narrower radius range")
         wi = maxn + 2
         wh = L.hist_width(self._rolling) * maxn
         if restore is None:
@@ -451,8 +454,8 @@ class Simulation:
         state[:, L.SM] = m
         self._state = [ti.ndarray(real, (n, L.STATE_W)), ti.ndarray(real, (n, L.STATE_W))]
         self._props = ti.ndarray(real, (n, L.PROPS_W))
-        self._nbr = [ti.ndarray(ti.i32, (n, wi)), ti.ndarray(ti.i32, (n, wi))]
-        self._hist = [ti.ndarray(real, (n, wh)), ti.ndarray(real, (n, wh))]
+        self._nbr = ti.ndarray(ti.i32, (n, wi))        # rebuilt in place (kernels.rebuild)
+        self._hist = ti.ndarray(real, (n, wh))
         self._cells = ti.ndarray(ti.i32, (ncx * ncy + 2 * n,))
         self._wlist = ti.ndarray(ti.i32, (n + 1,))
         rows = restore["wnbr"].shape[0] if restore is not None else self._wall_rows_estimate()
@@ -473,14 +476,14 @@ class Simulation:
         self._pack_geometry()
         if restore is not None:
             # each saved array goes to the device and is dropped (no dtype copy when it already fits)
-            for dst, key, dtype in ((self._nbr[0], "nbr", np.int32), (self._hist[0], "hist", self._np_real()),
+            for dst, key, dtype in ((self._nbr, "nbr", np.int32), (self._hist, "hist", self._np_real()),
                                     (self._wnbr[0], "wnbr", np.int32), (self._whist[0], "whist", self._np_real()),
                                     (self._wlist, "wlist", np.int32), (self._eacc, "eacc", self._np_real())):
                 dst.from_numpy(np.ascontiguousarray(restore.pop(key), dtype=dtype))
             self._geo_dirty = restore.get("geo_dirty", False)
         else:
-            self._nbr[0].fill(0)
-            self._hist[0].fill(0)
+            self._nbr.fill(0)
+            self._hist.fill(0)
             self._rebuild()
         self._x = self._v = self._w = None       # the device holds the state from here on
 
@@ -575,15 +578,13 @@ class Simulation:
 
         c = self._cur
         while True:
-            ret = K.rebuild(self._state[c], self._props, self._cells, self._nbr[0], self._hist[0],
-                            self._wnbr[0], self._whist[0], self._nbr[1], self._hist[1], self._wnbr[1],
-                            self._whist[1], self._geo, self._iaux, self._wlist, self._n, self._rolling)
+            ret = K.rebuild(self._state[c], self._props, self._cells, self._nbr, self._hist,
+                            self._wnbr[0], self._whist[0], self._wnbr[1], self._whist[1], self._geo,
+                            self._iaux, self._wlist, self._n, self._rolling)
             flags, near = ret & L.FLAG_MASK, ret >> 8
             if flags & L.ERRORS or not flags & L.WALL_OVERFLOW:
                 break
             self._alloc_wall_table(1, int(1.5 * near) + 64)     # grow, then list again
-        self._nbr.reverse()
-        self._hist.reverse()
         self._wnbr.reverse()
         self._whist.reverse()
         if self._wnbr[1].shape[0] < self._wnbr[0].shape[0]:   # both buffers keep the larger size
@@ -642,7 +643,7 @@ class Simulation:
                 thr = half
             c = self._cur
             kern = K.substep4 if left >= 4 else K.substep
-            ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr[0], self._hist[0],
+            ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                        self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc, self._n, thr * thr, rolling,
                        energy)
             done = ret >> 16
@@ -770,7 +771,7 @@ class Simulation:
 
         self._ensure()
         out = np.zeros(4, dtype=self._np_real())
-        K.energies(self._state[self._cur], self._nbr[0], self._hist[0], self._wnbr[0], self._whist[0],
+        K.energies(self._state[self._cur], self._nbr, self._hist, self._wnbr[0], self._whist[0],
                    self._geo, self._eacc, out, self._n, self._rolling)
         e = self._eacc.to_numpy() if self.track_energy else None
         return dict(kinetic_J=float(out[0]), gravity_potential_J=float(out[1]), elastic_J=float(out[2]),
@@ -788,7 +789,7 @@ class Simulation:
             return int(np.prod(a.shape)) * size
 
         out = dict(state=sum(nb(a, item) for a in self._state), props=nb(self._props, item),
-                   neighbours=sum(nb(a, 4) for a in self._nbr), history=sum(nb(a, item) for a in self._hist),
+                   neighbours=nb(self._nbr, 4), history=nb(self._hist, item),
                    wall_table=sum(nb(a, 4) for a in self._wnbr) + sum(nb(a, item) for a in self._whist),
                    cells=nb(self._cells, 4),
                    other=nb(self._wlist, 4) + nb(self._eacc, item) + nb(self._geo, item) + nb(self._iaux, 4))
@@ -799,7 +800,7 @@ class Simulation:
     def neighbour_pairs(self) -> np.ndarray:
         """(P, 2) pairs i < j in the current Verlet lists (for checks against brute force)."""
         self._ensure()
-        nb = self._nbr[0].to_numpy()
+        nb = self._nbr.to_numpy()
         cnt = nb[:, 0]
         rows = np.repeat(np.arange(self._n), cnt)
         cols = np.concatenate([nb[i, 1:1 + cnt[i]] for i in range(self._n)]) if self._n else np.zeros(0, int)
@@ -842,7 +843,7 @@ class Simulation:
                  ("state", lambda: f64(self._state[self._cur].to_numpy())),
                  ("xref", lambda: f64(self._props.to_numpy()[:, L.PXR:L.PYR + 1])),
                  ("radius", lambda: self._r), ("density", lambda: self._rho),
-                 ("nbr", lambda: self._nbr[0].to_numpy()), ("hist", lambda: f64(self._hist[0].to_numpy())),
+                 ("nbr", lambda: self._nbr.to_numpy()), ("hist", lambda: f64(self._hist.to_numpy())),
                  ("wlist", lambda: self._wlist.to_numpy()), ("wnbr", lambda: self._wnbr[0].to_numpy()),
                  ("whist", lambda: f64(self._whist[0].to_numpy())), ("eacc", lambda: f64(self._eacc.to_numpy())),
                  ("seg_local", lambda: self._seg_local), ("seg_int", lambda: self._seg_int),
