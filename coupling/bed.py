@@ -316,7 +316,7 @@ def refine(spec: BedSpec, x: np.ndarray, r: np.ndarray, kappa_per_m: float = 0.0
     return xf, rf
 
 
-def column_mode_rad_s(spec: BedSpec, sim) -> float:
+def column_mode_rad_s(spec: BedSpec) -> float:
     """Angular frequency [rad/s] of the slowest elastic mode of the bed's depth (a column fixed at
     the floor, free at the top): omega_1 = pi c / (2 h), with the wave speed of a chain of discs
     c = 2 r sqrt(k_n / m) (m = rho pi r^2 t).  The contact dashpots damp it by ~zeta omega_1 /
@@ -336,7 +336,7 @@ def drain(sim, spec: BedSpec, walls) -> float:
     weight = m_total * G                                  # N
     steps, v_rms, balance = 0, np.inf, np.inf
     max_steps = int(spec.settle_max_s / sim.dt)
-    sim.background_damping_per_s = column_mode_rad_s(spec, sim)
+    sim.background_damping_per_s = column_mode_rad_s(spec)
     while steps < max_steps:
         sim.step(CHECK_STEPS)
         steps += CHECK_STEPS

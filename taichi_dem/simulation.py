@@ -905,12 +905,7 @@ class Simulation:
             sim._handles.append(Wall(sim, rec) if rec.static else Body(sim, rec))
         sim._steps, sim._t0 = int(meta["steps"]), float(meta["t0"])   # time = t0 + steps dt, as before
         sim.rebuilds = int(meta["rebuilds"])
-        restore = _LazyArrays(z) if isinstance(data, _LazyArrays) else {
-            k: data.pop(k) for k in ("state", "xref", "nbr", "hist", "wnbr", "whist", "wlist", "eacc")}
-        if isinstance(restore, _LazyArrays):
-            restore["state"] = data.pop("state")      # already read for the host views above
-        sim._build(restore=restore)
-        del restore
+        sim._build(restore=data)       # it pops each saved array as it moves it to the device
         sim._dt_cached = float(meta["dt"])
         sim._body_disp = float(meta["body_disp"])
         sim._pack_geometry()
