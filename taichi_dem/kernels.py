@@ -52,6 +52,122 @@ def _segment_near(geo: ti.template(), g, x, y, rc):
     return near
 
 
+@ti.func
+def _body_boxes(geo: ti.template()):
+    """Serial: every body's bounding box of its segments (world, m) into its geo slots."""
+    ob = _i(geo, L.OB)
+    os_ = _i(geo, L.OS)
+    ti.loop_config(serialize=True)
+    for b in range(_i(geo, L.NBODY)):
+        gb = ob + L.BODY_W * b
+        x0 = 1e30
+        y0 = 1e30
+        x1 = -1e30
+        y1 = -1e30
+        for s in range(_i(geo, gb + L.BS0), _i(geo, gb + L.BS1)):
+            g = os_ + L.SEG_W * s
+            for e in ti.static(range(2)):
+                x0 = ti.min(x0, geo[g + 2 * e])
+                x1 = ti.max(x1, geo[g + 2 * e])
+                y0 = ti.min(y0, geo[g + 1 + 2 * e])
+                y1 = ti.max(y1, geo[g + 1 + 2 * e])
+        geo[gb + L.BXMIN] = x0
+        geo[gb + L.BYMIN] = y0
+        geo[gb + L.BXMAX] = x1
+        geo[gb + L.BYMAX] = y1
+
+
+@ti.func
+def _body_near(geo: ti.template(), gb, x, y, rc):
+    """Is (x, y) within rc of body gb's bounding box (written by _body_boxes)?"""
+    return (x > geo[gb + L.BXMIN] - rc and x < geo[gb + L.BXMAX] + rc and
+            y > geo[gb + L.BYMIN] - rc and y < geo[gb + L.BYMAX] + rc)
+
+
+@ti.func
+def _count_near(geo: ti.template(), x, y, rc):
+    """Number of segments within rc of (x, y); a body's segments are tested only when its box is
+    near (most discs are far from every body but the floor and side walls)."""
+    ob = _i(geo, L.OB)
+    os_ = _i(geo, L.OS)
+    cnt = 0
+    for b in range(_i(geo, L.NBODY)):
+        gb = ob + L.BODY_W * b
+        if _body_near(geo, gb, x, y, rc):
+            for s in range(_i(geo, gb + L.BS0), _i(geo, gb + L.BS1)):
+                if _segment_near(geo, os_ + L.SEG_W * s, x, y, rc):
+                    cnt += 1
+    return cnt
+
+
+@ti.func
+def _wall_table(state: ti.template(), props: ti.template(), cells: ti.template(), nbr: ti.template(),
+                wnbr_old: ti.template(), whist_old: ti.template(), wnbr_new: ti.template(),
+                whist_new: ti.template(), geo: ti.template(), iaux: ti.template(), wlist: ti.template(),
+                n, nc):
+    """The wall table from the per-disc counts in wlist[1 + i] and the old rows in
+    cells[nc + n + i]: one row per disc with segments within r_i + skin + e_i, e_i = the disc's
+    displacement since its reference position (props PXR, PYR; 0 right after a full rebuild), with the
+    history of each (disc, segment) pair carried over from the old table.  A disc moves at most
+    skin/2 from its reference before a full rebuild and a body at most skin/2 before the next table,
+    so no contact is missed (see Simulation.step)."""
+    maxn = _i(geo, L.MAXN)
+    maxs = _i(geo, L.MAXS)
+    ob = _i(geo, L.OB)
+    os_ = _i(geo, L.OS)
+    skin = geo[L.SKIN]
+    wcap = wnbr_new.shape[0]
+    # compact list of discs near segments, in disc order (serial: deterministic wall-table rows);
+    # in place, since the write index never passes the read index
+    # (counted first: on a WALL_OVERFLOW nothing is changed, so the call can be repeated)
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        w = 0
+        for i in range(n):
+            if wlist[1 + i] > 0:
+                w += 1
+        if w > wcap:
+            ti.atomic_or(iaux[L.FLAG_BITS], L.WALL_OVERFLOW)
+            wlist[0] = w
+        elif iaux[L.FLAG_BITS] & L.ERRORS == 0:
+            w = 0
+            for i in range(n):
+                if wlist[1 + i] > 0:
+                    wlist[1 + w] = i
+                    w += 1
+                else:
+                    nbr[i, maxn + 1] = -1
+            wlist[0] = w
+    for a in range(wlist[0]):
+        if iaux[L.FLAG_BITS] & (L.ERRORS | L.WALL_OVERFLOW) == 0:
+            i = wlist[1 + a]
+            nbr[i, maxn + 1] = a
+            x = state[i, L.SX]
+            y = state[i, L.SY]
+            rc = state[i, L.SR] + skin + ti.sqrt((x - props[i, L.PXR]) ** 2 + (y - props[i, L.PYR]) ** 2)
+            scnt = 0
+            for b in range(_i(geo, L.NBODY)):
+                gb = ob + L.BODY_W * b
+                if _body_near(geo, gb, x, y, rc):
+                    for s in range(_i(geo, gb + L.BS0), _i(geo, gb + L.BS1)):
+                        if scnt < maxs and _segment_near(geo, os_ + L.SEG_W * s, x, y, rc):
+                            wnbr_new[a, 1 + scnt] = s
+                            scnt += 1
+            wnbr_new[a, 0] = scnt
+            so = cells[nc + n + i]               # this disc's row in the old table, -1 if none
+            sold = 0
+            if so >= 0 and so < wnbr_old.shape[0]:
+                sold = wnbr_old[so, 0]
+            for k in range(scnt):
+                s = wnbr_new[a, 1 + k]
+                for q in ti.static(range(L.HS_W)):
+                    whist_new[a, L.HS_W * k + q] = 0.0
+                for b in range(sold):
+                    if wnbr_old[so, 1 + b] == s:     # history and last force/contact point
+                        for q in ti.static(range(L.HS_W)):
+                            whist_new[a, L.HS_W * k + q] = whist_old[so, L.HS_W * b + q]
+
+
 @ti.kernel
 def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, whist_old: nd,
             wnbr_new: nd, whist_new: nd, geo: nd, iaux: nd, wlist: nd, n: ti.i32,
@@ -71,9 +187,6 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
     cap = _i(geo, L.CELLCAP)                 # 0: no limit
     maxn = _i(geo, L.MAXN)
     maxs = _i(geo, L.MAXS)
-    nseg = _i(geo, L.NSEG)
-    os_ = _i(geo, L.OS)
-    wcap = wnbr_new.shape[0]
     xmin = geo[L.XMIN]
     ymin = geo[L.YMIN]
     xmax = geo[L.XMAX]
@@ -82,6 +195,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
     skin = geo[L.SKIN]
     iaux[L.FLAG_BITS] = 0
     nc = ncx * ncy
+    _body_boxes(geo)
     # counting sort of the discs by cell: cells = [end of each cell (nc)][disc ids by cell (n)]
     # [cell of each disc (n)]; cell c holds ids[cells[c-1] (0 for c = 0) .. cells[c])
     for c in range(nc):
@@ -177,60 +291,60 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
                         for q in ti.static(range(hw)):
                             hist[i, hw * a + q] = h_old[hw * b + q]
             # segments near the disc: counted here, listed in the wall table below
-            scnt = 0
-            for s in range(nseg):
-                if _segment_near(geo, os_ + L.SEG_W * s, x, y, ri + skin):
-                    scnt += 1
+            scnt = _count_near(geo, x, y, ri + skin)
             if scnt > maxs:
                 _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
             wlist[1 + i] = scnt
-    # compact list of discs near segments, in disc order (serial: deterministic wall-table rows);
-    # in place, since the write index never passes the read index
-    # (counted first: on a WALL_OVERFLOW nothing is changed, so the call can be repeated)
-    ti.loop_config(serialize=True)
-    for _ in range(1):
-        w = 0
-        for i in range(n):
-            if wlist[1 + i] > 0:
-                w += 1
-        if w > wcap:
-            ti.atomic_or(iaux[L.FLAG_BITS], L.WALL_OVERFLOW)
-            wlist[0] = w
-        elif iaux[L.FLAG_BITS] & L.ERRORS == 0:
-            w = 0
-            for i in range(n):
-                if wlist[1 + i] > 0:
-                    wlist[1 + w] = i
-                    w += 1
-                else:
-                    nbr[i, maxn + 1] = -1
-            wlist[0] = w
-    for a in range(wlist[0]):
-        if iaux[L.FLAG_BITS] & (L.ERRORS | L.WALL_OVERFLOW) == 0:
-            i = wlist[1 + a]
-            nbr[i, maxn + 1] = a
-            x = state[i, L.SX]
-            y = state[i, L.SY]
-            ri = state[i, L.SR]
-            scnt = 0
-            for s in range(nseg):
-                if scnt < maxs and _segment_near(geo, os_ + L.SEG_W * s, x, y, ri + skin):
-                    wnbr_new[a, 1 + scnt] = s
-                    scnt += 1
-            wnbr_new[a, 0] = scnt
-            so = cells[nc + n + i]               # this disc's row in the old table, -1 if none
-            sold = 0
-            if so >= 0 and so < wnbr_old.shape[0]:
-                sold = wnbr_old[so, 0]
-            for k in range(scnt):
-                s = wnbr_new[a, 1 + k]
-                for q in ti.static(range(L.HS_W)):
-                    whist_new[a, L.HS_W * k + q] = 0.0
-                for b in range(sold):
-                    if wnbr_old[so, 1 + b] == s:     # history and last force/contact point
-                        for q in ti.static(range(L.HS_W)):
-                            whist_new[a, L.HS_W * k + q] = whist_old[so, L.HS_W * b + q]
+    _wall_table(state, props, cells, nbr, wnbr_old, whist_old, wnbr_new, whist_new, geo, iaux, wlist,
+                n, nc)
     return iaux[L.FLAG_BITS] | (wlist[0] << 8)
+
+
+@ti.kernel
+def rebuild_walls(state: nd, props: nd, cells: nd, nbr: nd, wnbr_old: nd, whist_old: nd,
+                  wnbr_new: nd, whist_new: nd, geo: nd, iaux: nd, wlist: nd, n: ti.i32) -> ti.i32:
+    """The wall table alone, for a body that moved half the skin while the discs' own lists are
+    still valid (the host calls it with no flag pending).  Cutoff r_i + skin + e_i (see
+    _wall_table); returns flags | (discs near segments << 8) like :func:`rebuild`."""
+    maxn = _i(geo, L.MAXN)
+    maxs = _i(geo, L.MAXS)
+    skin = geo[L.SKIN]
+    nc = _i(geo, L.NCX) * _i(geo, L.NCY)
+    iaux[L.FLAG_BITS] = 0
+    _body_boxes(geo)
+    for i in range(n):
+        x = state[i, L.SX]
+        y = state[i, L.SY]
+        e = ti.sqrt((x - props[i, L.PXR]) ** 2 + (y - props[i, L.PYR]) ** 2)    # m
+        cells[nc + n + i] = nbr[i, maxn + 1]        # the old wall slot
+        scnt = _count_near(geo, x, y, state[i, L.SR] + skin + e)
+        if scnt > maxs:
+            _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
+        wlist[1 + i] = scnt
+    _wall_table(state, props, cells, nbr, wnbr_old, whist_old, wnbr_new, whist_new, geo, iaux, wlist,
+                n, nc)
+    return iaux[L.FLAG_BITS] | (wlist[0] << 8)
+
+
+@ti.func
+def _apply_pose(geo: ti.template(), b, x, y, c, s, vx, vy, w):
+    """Serial: body b's pose (b < 0: none), world = R(angle) local + (x, y); c, s = cos, sin of
+    the angle [m, m/s, rad/s]."""
+    if b >= 0:
+        gb = _i(geo, L.OB) + L.BODY_W * b
+        geo[gb + L.BX] = x
+        geo[gb + L.BY] = y
+        geo[gb + L.BVX] = vx
+        geo[gb + L.BVY] = vy
+        geo[gb + L.BW] = w
+        os_ = _i(geo, L.OS)
+        for k in range(_i(geo, gb + L.BS0), _i(geo, gb + L.BS1)):
+            g = os_ + L.SEG_W * k
+            for e in ti.static(range(2)):
+                lx = geo[g + 4 + 2 * e]
+                ly = geo[g + 5 + 2 * e]
+                geo[g + 2 * e] = c * lx - s * ly + x
+                geo[g + 1 + 2 * e] = s * lx + c * ly + y
 
 
 @ti.func
@@ -362,9 +476,9 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                         _set_flag(iaux, L.OVERLAP, i, -1 - s)
                     b = iaux[q]
                     gb = ob + L.BODY_W * b
-                    wb = geo[gb + 4]
-                    vbx = geo[gb + 2] - wb * (cy - geo[gb + 1])    # v_body + omega x (c - X), m/s
-                    vby = geo[gb + 3] + wb * (cx - geo[gb])
+                    wb = geo[gb + L.BW]
+                    vbx = geo[gb + L.BVX] - wb * (cy - geo[gb + L.BY])    # v_body + omega x (c - X), m/s
+                    vby = geo[gb + L.BVY] + wb * (cx - geo[gb + L.BX])
                     rvx = vxi - vbx
                     rvy = vyi - vby
                     vn = rvx * nx + rvy * ny
@@ -433,9 +547,13 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
 
 @ti.kernel
 def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
-            iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
-    """One substep (see :func:`_substep`); returns flags | (substeps done << 16)."""
+            iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
+            energy: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
+            pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
+    """One substep (see :func:`_substep`) after placing body pb (pb < 0: none; the pose rides in the
+    launch instead of a kernel of its own); returns flags | (substeps done << 16)."""
     iaux[L.FLAG_DONE] = 0
+    _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2, rolling,
              energy)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
@@ -443,10 +561,14 @@ def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd,
 
 @ti.kernel
 def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
-             iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(), energy: ti.template()) -> ti.i32:
+             iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
+             energy: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
+             pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """Four substeps a->b->a->b->a in one launch (saves the Python and argument cost of three
-    launches); stops early when one asks for a rebuild.  iaux[FLAG_DONE] counts those run."""
+    launches), after placing body pb as :func:`substep` does; stops early when one asks for a
+    rebuild.  iaux[FLAG_DONE] counts those run."""
     iaux[L.FLAG_DONE] = 0
+    _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
             _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2,
@@ -458,24 +580,10 @@ def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, ge
 
 
 @ti.kernel
-def set_pose(geo: nd, b: ti.i32, s0: ti.i32, s1: ti.i32, x: ti.f64, y: ti.f64, c: ti.f64,
-             s: ti.f64, vx: ti.f64, vy: ti.f64, w: ti.f64):
-    """Body b's pose: world = R(angle) local + (x, y); c, s = cos, sin of the angle."""
-    gb = _i(geo, L.OB) + L.BODY_W * b
-    geo[gb] = x
-    geo[gb + 1] = y
-    geo[gb + 2] = vx
-    geo[gb + 3] = vy
-    geo[gb + 4] = w
-    os_ = _i(geo, L.OS)
-    ti.loop_config(serialize=True)
-    for k in range(s0, s1):
-        g = os_ + L.SEG_W * k
-        for e in ti.static(range(2)):
-            lx = geo[g + 4 + 2 * e]
-            ly = geo[g + 5 + 2 * e]
-            geo[g + 2 * e] = c * lx - s * ly + x
-            geo[g + 1 + 2 * e] = s * lx + c * ly + y
+def set_pose(geo: nd, b: ti.i32, x: ti.f64, y: ti.f64, c: ti.f64, s: ti.f64, vx: ti.f64, vy: ti.f64,
+             w: ti.f64):
+    """Body b's pose on its own (see :func:`_apply_pose`), when it cannot ride in a substep launch."""
+    _apply_pose(geo, b, x, y, c, s, vx, vy, w)
 
 
 @ti.kernel

@@ -11,7 +11,9 @@ GX, GY, DT, SKIN, OVL = 18, 19, 20, 21, 22
 XMIN, YMIN, XMAX, YMAX, CELL, NCX, NCY = 23, 24, 25, 26, 27, 28, 29
 MAXN, MAXS, NSEG, NBODY, OB, OS, CELLCAP, DAMP = 30, 31, 32, 33, 34, 35, 36, 37
 NPARAM = 40
-BODY_W = 5      # x, y, vx, vy, omega (world)
+BODY_W = 11     # per body: x, y, vx, vy, omega (world), first and end segment, bounding box
+BX, BY, BVX, BVY, BW, BS0, BS1, BXMIN, BYMIN, BXMAX, BYMAX = range(11)   # the box (world, m) is
+# rewritten by every list rebuild, so only rebuilds read it
 SEG_W = 8       # ax, ay, bx, by (world), then the same in the body frame
 
 # --- iaux (int, 1-D): flags then segments (4 ints each: body, tag, owns_end_a, owns_end_b)

@@ -22,6 +22,7 @@ from .runtime import current, real_dtype
 HEX_DENSITY = math.pi / (2.0 * math.sqrt(3.0))      # densest packing of equal discs in the plane
 Z_MAX = 6                                           # contacts per disc in a dense 2-D packing
 FORMAT_VERSION = 2          # 2: wall-contact table apart from the per-disc history rows
+_NO_POSE = (-1, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)   # a substep launch's "no body to place"
 
 
 _K = None
@@ -184,8 +185,10 @@ class Simulation:
         self._steps = 0
         self._t0 = 0.0
         self._wrench_buf = None
-        self._body_disp = 0.0
-        self.rebuilds = 0
+        self._body_disp = 0.0           # largest body displacement since the wall table was listed, m
+        self._pending_pose = None       # (body, x, y, cos, sin, vx, vy, omega) for the next launch
+        self.rebuilds = 0               # full neighbour-list rebuilds
+        self.wall_rebuilds = 0          # wall-table-only rebuilds (a body moved, the discs did not)
 
     # ------------------------------------------------------------------ building the scene
     def add_discs(self, x, radius, density, v=None, omega=None) -> np.ndarray:
@@ -539,7 +542,9 @@ class Simulation:
         geo[L.OB], geo[L.OS] = ob, os_
         for rec in self._bodies:
             x, y, a, vx, vy, w = rec.pose
-            geo[ob + L.BODY_W * rec.index: ob + L.BODY_W * (rec.index + 1)] = [x, y, vx, vy, w]
+            gb = ob + L.BODY_W * rec.index
+            geo[gb + L.BX], geo[gb + L.BY], geo[gb + L.BVX], geo[gb + L.BVY], geo[gb + L.BW] = x, y, vx, vy, w
+            geo[gb + L.BS0], geo[gb + L.BS1] = rec.seg_start, rec.seg_stop   # box: by each rebuild
         if ns:
             world = self._segments_world()
             seg = np.c_[world, self._seg_local].reshape(-1)
@@ -564,6 +569,7 @@ class Simulation:
         if old_acc is not None:
             self._tagacc[:old_acc.shape[0]] = old_acc
         self._geo_dirty = False
+        self._pending_pose = None                    # the poses are in geo now
 
     def _ensure(self):
         if not self._built:
@@ -574,13 +580,32 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def _rebuild(self):
+        """Full rebuild: linked cells, every disc's list and the wall table."""
         from . import kernels as K
 
         c = self._cur
+        self._list_walls(lambda: K.rebuild(
+            self._state[c], self._props, self._cells, self._nbr, self._hist, self._wnbr[0],
+            self._whist[0], self._wnbr[1], self._whist[1], self._geo, self._iaux, self._wlist, self._n,
+            self._rolling))
+        self.rebuilds += 1
+
+    def _rebuild_walls(self):
+        """The wall table alone (a body moved half the skin; the discs' lists are still valid)."""
+        from . import kernels as K
+
+        c = self._cur
+        self._list_walls(lambda: K.rebuild_walls(
+            self._state[c], self._props, self._cells, self._nbr, self._wnbr[0], self._whist[0],
+            self._wnbr[1], self._whist[1], self._geo, self._iaux, self._wlist, self._n))
+        self.wall_rebuilds += 1
+
+    def _list_walls(self, launch):
+        """Run a rebuild kernel, growing the wall table until it fits, then swap the tables and
+        reset the bodies' displacement bound."""
+        self._flush_pose()
         while True:
-            ret = K.rebuild(self._state[c], self._props, self._cells, self._nbr, self._hist,
-                            self._wnbr[0], self._whist[0], self._wnbr[1], self._whist[1], self._geo,
-                            self._iaux, self._wlist, self._n, self._rolling)
+            ret = launch()
             flags, near = ret & L.FLAG_MASK, ret >> 8
             if flags & L.ERRORS or not flags & L.WALL_OVERFLOW:
                 break
@@ -592,9 +617,15 @@ class Simulation:
         for rec in self._bodies:
             rec.pose_at_rebuild = (rec.pose[0], rec.pose[1], rec.pose[2])
         self._body_disp = 0.0
-        self.rebuilds += 1
         if flags & L.ERRORS:
             self._raise(flags)
+
+    def _flush_pose(self):
+        """Write a pose still waiting for the next substep launch into geo with its own kernel."""
+        p = self._pending_pose
+        if p is not None:
+            self._pending_pose = None
+            _kernels().set_pose(self._geo, *p)
 
     def _raise(self, flags):
         aux = self._iaux.to_numpy()
@@ -632,20 +663,26 @@ class Simulation:
         if n < 0:
             raise ValueError(f"step(n={n}): n must be >= 0")
         self._ensure()
+        # Verlet lists with skin s: a disc's list (partners within r_i + r_j + s) holds while every
+        # disc is within s/2 of its position at the last full rebuild (checked in the kernel); the
+        # wall table (segments within r_i + s + e_i, e_i that displacement when it was listed)
+        # holds while, in addition, every body has moved less than s/2 since, so a body's motion
+        # alone relists only the wall table
         half = 0.5 * self._skin
+        thr2 = half * half
         rolling = self._rolling
         energy = self.track_energy
         left = n
         while left > 0:
-            thr = half - self._body_disp
-            if thr <= 0.0:
-                self._rebuild()
-                thr = half
+            if self._body_disp >= half:
+                self._rebuild_walls()
+            pose = self._pending_pose or _NO_POSE
+            self._pending_pose = None
             c = self._cur
             kern = K.substep4 if left >= 4 else K.substep
             ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
-                       self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc, self._n, thr * thr, rolling,
-                       energy)
+                       self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
+                       self._n, thr2, rolling, energy, *pose)
             done = ret >> 16
             flags = ret & 0xFFFF
             self._cur = c ^ (done & 1)
@@ -691,8 +728,10 @@ class Simulation:
         p[0], p[1], p[2], p[3], p[4], p[5] = x, y, angle, vx, vy, omega
         if not self._built or self._geo_dirty:
             return                                   # packed on the next step
-        _kernels().set_pose(self._geo, rec.index, rec.seg_start, rec.seg_stop, x, y, math.cos(angle),
-                            math.sin(angle), vx, vy, omega)
+        if self._pending_pose is not None and self._pending_pose[0] != rec.index:
+            self._flush_pose()                       # one pose rides in a launch; others go alone
+        # written into geo by the next substep launch (or by _flush_pose before anything else reads it)
+        self._pending_pose = (rec.index, x, y, math.cos(angle), math.sin(angle), vx, vy, omega)
         x0, y0, a0 = rec.pose_at_rebuild
         d = math.hypot(x - x0, y - y0) + abs(angle - a0) * rec.radius_m   # rigid-motion bound, m
         if d > self._body_disp:
@@ -770,6 +809,7 @@ class Simulation:
         from . import kernels as K
 
         self._ensure()
+        self._flush_pose()
         out = np.zeros(4, dtype=self._np_real())
         K.energies(self._state[self._cur], self._nbr, self._hist, self._wnbr[0], self._whist[0],
                    self._geo, self._eacc, out, self._n, self._rolling)
@@ -835,7 +875,8 @@ class Simulation:
                        pose_at_rebuild=list(b.pose_at_rebuild)) for b in self._bodies]
         meta = dict(config=self._config(), bodies=bodies, tags=[[b, str(t)] for b, t in self._tags],
                     steps=self._steps, t0=self._t0, dt=self._dt_cached, body_disp=self._body_disp,
-                    rebuilds=self.rebuilds, maxn=self._maxn, maxs=self._maxs)
+                    rebuilds=self.rebuilds, wall_rebuilds=self.wall_rebuilds, maxn=self._maxn,
+                    maxs=self._maxs)
         f64 = lambda a: np.asarray(a, dtype=np.float64)
         # (name, thunk): each array is copied off the device only while it is written, so saving
         # costs one array's host copy at a time, not the whole state's (np.load reads the .npz)
@@ -905,6 +946,7 @@ class Simulation:
             sim._handles.append(Wall(sim, rec) if rec.static else Body(sim, rec))
         sim._steps, sim._t0 = int(meta["steps"]), float(meta["t0"])   # time = t0 + steps dt, as before
         sim.rebuilds = int(meta["rebuilds"])
+        sim.wall_rebuilds = int(meta.get("wall_rebuilds", 0))
         sim._build(restore=data)       # it pops each saved array as it moves it to the device
         sim._dt_cached = float(meta["dt"])
         sim._body_disp = float(meta["body_disp"])

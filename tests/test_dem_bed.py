@@ -80,7 +80,10 @@ def test_format1_save_loads_and_continues_as_the_old_engine_did(taichi_runtime):
     # tests/data/format1_bed.npz was written by the format-1 engine (segment slots inside each
     # disc's rows), with a pad pressed into a small bed with rolling resistance; the _after300 file
     # is what that engine computed over the next 300 steps.  The upgraded state must continue the
-    # same way, bit for bit (the reduced mass it no longer stores is recomputed by the same formula).
+    # same way (the reduced mass it no longer stores is recomputed by the same formula).  Bit for
+    # bit until the pad's segments were placed inside the substep launch: Taichi compiles with fast
+    # math, so R(angle) local + X may now round differently in the last bit; an upgrade that lost or
+    # misplaced a spring would differ by 1e-6 and more, so 1e-13 still pins the continuation.
     td = taichi_runtime
     data = Path(__file__).parent / "data"
     sim = td.Simulation.load(data / "format1_bed.npz")
@@ -92,8 +95,8 @@ def test_format1_save_loads_and_continues_as_the_old_engine_did(taichi_runtime):
         pad.set_pose(0.15, top + 0.012 - 0.4 * t, 0.2 * t, vy=-0.4, omega=0.2)
         sim.step(1)
     assert float(ref["f"][1]) > 10.0         # the pad is loaded
-    np.testing.assert_array_equal(sim.positions(), ref["x"])
-    np.testing.assert_array_equal(sim.velocities(), ref["v"])
-    np.testing.assert_array_equal(sim.spins(), ref["w"])
-    np.testing.assert_array_equal(pad.force(), ref["f"])
+    np.testing.assert_allclose(sim.positions(), ref["x"], rtol=0, atol=1e-13)        # m
+    np.testing.assert_allclose(sim.velocities(), ref["v"], rtol=0, atol=1e-10)       # m/s
+    np.testing.assert_allclose(sim.spins(), ref["w"], rtol=0, atol=1e-8)             # rad/s
+    np.testing.assert_allclose(pad.force(), ref["f"], rtol=1e-9, atol=1e-9)          # N
     assert sim.time == float(ref["t"])

@@ -139,3 +139,37 @@ def test_wall_table_grows_without_changing_the_trajectory(taichi_runtime, monkey
     assert abs(box_s.force()[1]) > 1.0             # the box is in the bed
     np.testing.assert_array_equal(small.positions(), large.positions())
     np.testing.assert_array_equal(box_s.force(), box_l.force())
+
+
+def test_a_moving_body_relists_only_the_wall_table_and_misses_no_contact(taichi_runtime):
+    # A body's motion alone relists only the wall table (segments within r + skin + the disc's own
+    # displacement since the full rebuild); the discs' lists are rebuilt only when a disc has moved
+    # half the skin.  A turning box sweeping through a loose field of discs (no gravity, so the
+    # discs ahead of it sit still while it closes on them) must follow, bit for bit, the
+    # trajectory of a run that rebuilds everything before every step: no contact missed, none
+    # listed late.
+    td = taichi_runtime
+
+    def run(full_every_step):
+        sim = td.Simulation(law=_law(td, rolling_friction=0.05), gravity=(0.0, 0.0), thickness_m=0.1,
+                            domain=((-1, -1), (2, 2)))
+        x, r = td.fill_region(0.0, 0.0, 0.6, 0.3, 0.01, gap=1.0, jitter=0.5, seed=3)
+        sim.add_discs(x=x, radius=r, density=2000.0)
+        box = sim.add_body(vertices=[[0, 0], [0.08, 0], [0.08, 0.06], [0, 0.06]])
+        fmax = 0.0
+        for k in range(5000):                     # 0.13 s: 0.2 m into the field
+            t = sim.time
+            box.set_pose(-0.09 + 1.5 * t, 0.12, 3.0 * t, vx=1.5, vy=0.0, omega=3.0)
+            if full_every_step and k:
+                sim._rebuild()
+            sim.step(1)
+            fmax = max(fmax, abs(box.force()[0]))
+        return sim, box, fmax
+
+    lazy, box_a, fmax = run(False)
+    eager, box_b, _ = run(True)
+    assert fmax > 1.0                                      # the box hit discs [N]
+    assert lazy.wall_rebuilds > 20                         # the body's motion alone relisted the table
+    assert lazy.rebuilds < eager.rebuilds / 10
+    np.testing.assert_array_equal(lazy.positions(), eager.positions())
+    np.testing.assert_array_equal(lazy.spins(), eager.spins())
