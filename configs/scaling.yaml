@@ -15,6 +15,9 @@ set:                                # the same for every rung: timing, not pictu
   output.gif: false
   output.vtk_interval_s: null
   checkpoint.interval_s: null
+  output.bed_energy: false          # the bed's energy ledger is a diagnostic (per-contact power in
+                                    # every substep, ~15 % of the DEM's time); the cut is the same
+                                    # without it, and peers' rates are measured without one
 ladder:                             # radius r0, r0/2, r0/4, r0/8 with r0 = 30 mm from bench.yaml:
   rungs:                            # in 2-D ~4x the discs per halving (~16k, 66k, 263k, ~1M)
     - {name: rung0, disc_radius_m: 0.03}

@@ -514,6 +514,7 @@ class CoupledRun:
             done_in_row = 0
         bar = _progress(self.cfg.run.duration_s, self.quiet, loop.c.t_s)
         wall0, steps0 = loop.c.wall_loop_s, loop.c.substeps
+        cpu_t0, wall_t0 = time.process_time(), time.perf_counter()
         try:
             for i in range(row_index, sched.n_rows):
                 loop.advance(sched.substeps_per_row - done_in_row)
@@ -547,6 +548,10 @@ class CoupledRun:
         finally:
             if bar is not None:
                 bar.close()
+            # how much of the machine the loop had: 2.0 = both of 2 cores busy (a shared machine
+            # shows less, and its timings with it)
+            dw = time.perf_counter() - wall_t0
+            self.loop_cpu_per_wall = (time.process_time() - cpu_t0) / dw if dw > 0 else None
         # DEM alone, for the coupling overhead: the same simulation stepped in one call with the
         # bucket held at its last pose, after every result is recorded
         n_probe = self.cfg.coupling.overhead_probe_substeps
@@ -619,6 +624,11 @@ class CoupledRun:
             "dem_alone_probe_ms_per_substep": self.dem_ms,
             "loop_exchange_ms_per_substep": 1e3 * c.wall_exchange_s / max(c.substeps, 1),
             "loop_mechanism_ms_per_step": 1e3 * c.wall_mech_s / max(c.mech_steps, 1),
+            "loop_cpu_per_wall": getattr(self, "loop_cpu_per_wall", None),
+            # neighbour-list work in the run: full rebuilds (a disc moved half the skin) and
+            # wall-table-only ones (the bucket moved half the skin)
+            "dem_rebuilds": int(self.sim.rebuilds),
+            "dem_wall_rebuilds": int(getattr(self.sim, "wall_rebuilds", 0)),
             "output_wall_s": dict(getattr(self, "out_wall", {})),
             # GIF cost against the coupled loop: time it held the run, and its CPU time
             # (rendering runs in a background thread, so on a loaded machine both matter)

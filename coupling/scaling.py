@@ -42,14 +42,15 @@ from .recorder import atomic_write_text
 CSV_COLUMNS = (
     "rung", "n_discs", "disc_radius_m", "dt_s", "substeps", "simulated_time_s",
     "dem_ms_per_substep", "coupled_ms_per_substep", "particle_steps_per_s",
-    "coupling_overhead_fraction", "jit_compile_s", "wall_time_s", "peak_rss_MiB", "rss_per_disc_B",
+    "coupling_overhead_fraction", "loop_cpu_per_wall", "jit_compile_s", "wall_time_s", "peak_rss_MiB",
+    "rss_per_disc_B",
     "mean_cutting_resistance_N", "peak_cutting_resistance_N", "final_payload_kg", "status", "error",
 )
 # Columns copied as they are from the rung's summary.json (ARCHITECTURE.md, section "coupling").
 _SUMMARY_COLUMNS = (
     "n_discs", "disc_radius_m", "dt_s", "substeps", "simulated_time_s", "dem_ms_per_substep",
     "coupled_ms_per_substep", "particle_steps_per_s", "coupling_overhead_fraction",
-    "jit_compile_s", "mean_cutting_resistance_N", "peak_cutting_resistance_N", "final_payload_kg",
+    "loop_cpu_per_wall", "jit_compile_s", "mean_cutting_resistance_N", "peak_cutting_resistance_N", "final_payload_kg",
 )
 DEFAULT_RUN_COMMAND = ("{python}", "-m", "coupling.run")
 EXIT_BAD_CONFIG = 2

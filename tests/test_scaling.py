@@ -64,7 +64,7 @@ FAKE_RUN = textwrap.dedent('''
     coupled_ms = 1.02 * dem_ms
     s = dict(status="ok", n_discs=n, disc_radius_m=r, dt_s=dt, substeps=substeps,
              simulated_time_s=T, wall_time_s=0.1, jit_compile_s=0.5, dem_ms_per_substep=dem_ms,
-             coupled_ms_per_substep=coupled_ms, coupling_overhead_fraction=0.02,
+             coupled_ms_per_substep=coupled_ms, coupling_overhead_fraction=0.02, loop_cpu_per_wall=1.9,
              particle_steps_per_s=n / (coupled_ms * 1e-3), final_payload_kg=1000.0 + 1e4 * r,
              fill_factor=0.5, fill_time_s=T, hoist_energy_J=1.0, drag_energy_J=2.0,
              specific_energy_kWh_per_bcm=0.1, mean_cutting_resistance_N=2e5 * (1 + r),
