@@ -15,7 +15,7 @@ that whole thickness, in newtons.  SI units throughout; world frame x to the rig
 
 Nothing here touches Taichi at import; :func:`init` starts the runtime once per process.
 """
-from .runtime import init, current
+from .runtime import current, init, thread_pinning
 from .params import (LinearSpringDashpot, contact_duration, damping_ratio_clipped,
                      damping_ratio_unclipped, restitution_clipped)
 from .simulation import DEMError, Simulation
@@ -23,6 +23,6 @@ from .bodies import Body, Wall, Wrench
 from .prep import fill_region, settle
 from .output import write_vtk
 
-__all__ = ["init", "current", "LinearSpringDashpot", "Simulation", "DEMError", "Body", "Wall",
+__all__ = ["init", "current", "thread_pinning", "LinearSpringDashpot", "Simulation", "DEMError", "Body", "Wall",
            "Wrench", "fill_region", "settle", "write_vtk", "contact_duration",
            "damping_ratio_clipped", "damping_ratio_unclipped", "restitution_clipped"]

@@ -675,3 +675,11 @@ def zero_velocities(state: nd, n: ti.i32):
         state[i, L.SVX] = 0.0
         state[i, L.SVY] = 0.0
         state[i, L.SW] = 0.0
+
+
+@ti.kernel
+def touch(a: nd):
+    """a[i] += 1 (ints) in parallel: a trivial parallel launch, by which the runtime finds the CPU
+    thread pool's workers (taichi_dem.runtime)."""
+    for i in range(a.shape[0]):
+        a[i] += 1
