@@ -198,6 +198,27 @@ def test_default_ladder_halves_radius_and_passes_arch(tmp_path):
     assert "bed.disc_radius_m=0.02" in args and "output.vtk=false" in args
 
 
+@pytest.mark.parametrize("name, n_rungs, window_s", [("scaling.yaml", 4, 0.24),
+                                                    ("scaling_converge.yaml", 3, 1.2)])
+def test_shipped_studies_halve_the_bench_radius_and_each_rung_is_a_valid_run(name, n_rungs, window_s):
+    # the studies in configs/ load, halve the bench's radius rung by rung, and every rung's
+    # overrides give a coupled-run configuration that validates (the timing study turns the
+    # energy ledger off like the pictures; the cut itself is the bench's)
+    from coupling.config import load_config
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    study = load_study(root / name)
+    bench_r = yaml.safe_load((root / "bench.yaml").read_text())["bed"]["disc_radius_m"]
+    radii = [r.disc_radius_m for r in study.rungs]
+    assert len(radii) == n_rungs
+    assert radii == pytest.approx([bench_r / 2 ** k for k in range(n_rungs)])
+    assert dict(study.rungs[0].overrides)["run.duration_s"] == window_s
+    for rung in study.rungs:
+        cfg, _ = load_config(root / "bench.yaml", [f"{k}={scaling.format_value(v)}" for k, v in rung.overrides])
+        assert cfg.bed.disc_radius_m == rung.disc_radius_m
+        assert cfg.output.bed_energy is False and cfg.output.gif is False
+
+
 @pytest.mark.parametrize("bad, key", [
     ({"duration_s": -1.0}, "duration_s"),
     ({"ladder": {"halvings": 2, "rungs": [{"name": "a", "disc_radius_m": 0.01}]}}, "ladder"),
