@@ -445,7 +445,10 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     tq += ri * ft + mr
                     fsum += ti.abs(fn)
                     if ti.static(energy):
-                        ed += 0.5 * p * dt
+                        # the pair's dissipation, counted once (by its lower index; both discs
+                        # compute the same contact), J
+                        if j > i:
+                            ed += p * dt
                 else:
                     hist[i, hw * k] = 0.0
                     if ti.static(rolling):
