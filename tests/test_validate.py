@@ -169,3 +169,18 @@ def test_quick_run_physics_cases_that_must_hold_at_any_size(quick_run):
                                               cases[cid]["message"])
     # the removed case still ran and measured the wall force against the weight
     assert np.isfinite(cases["contact.bed_wall_force"]["measured"])
+
+
+def test_scaling_csv_is_read_from_a_relative_path_and_keeps_full_window_rungs(tmp_path, monkeypatch):
+    # --scaling-csv runs/.../scaling.csv (relative to the working folder) must work, and a rung
+    # that ran a shorter window (the 1M rung of configs/scaling.yaml) is left out of the comparison
+    from coupling.validation.convergence import _from_scaling_csv
+
+    (tmp_path / "s.csv").write_text(
+        "rung,disc_radius_m,simulated_time_s,mean_cutting_resistance_N\n"
+        "a,0.03,0.24,3000\nb,0.015,0.24,4600\nc,0.0075,0.24,6000\nd,0.00375,0.03,0\n")
+    monkeypatch.chdir(tmp_path)
+    radii, forces, run = _from_scaling_csv(Path("s.csv"))
+    assert radii == [0.03, 0.015, 0.0075] and forces == [3000.0, 4600.0, 6000.0]
+    assert run["rungs_with_data"] == 3 and run["rungs_in_file"] == 4
+    assert Path(run["source"]).is_absolute()            # outside the repository: the full path

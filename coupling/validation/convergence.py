@@ -33,7 +33,8 @@ def _from_scaling_csv(path: Path) -> tuple[list[float], list[float], dict]:
         t = cols["simulated_time_s"]
         ok &= np.isfinite(t) & (t >= 0.9 * np.nanmax(np.where(ok, t, np.nan)))
     order = np.argsort(-r[ok])
-    shown = path.relative_to(REPO) if path.resolve().is_relative_to(REPO) else path
+    full = path.resolve()
+    shown = full.relative_to(REPO) if full.is_relative_to(REPO) else full
     return list(r[ok][order]), list(f[ok][order]), {"source": str(shown), "rungs_with_data": int(ok.sum()),
                                                     "rungs_in_file": int(r.size)}
 
