@@ -224,7 +224,7 @@ class CoupledRun:
             sim, body = self._load_dem(ckpt.dem_path(resume_from))
         self.sim_build_s = time.perf_counter() - t0
         self.sim, self.body = sim, body
-        self._rebuilds0 = (sim.rebuilds, getattr(sim, "wall_rebuilds", 0))   # the bed's own, before the run
+        self._rebuilds0 = (sim.rebuilds, sim.wall_rebuilds)   # the bed's own, before the run
         self.dem = BucketBody(sim, body)
         self.masses = sim.masses()
         self.radii = sim.radii()
@@ -626,11 +626,11 @@ class CoupledRun:
             "loop_exchange_ms_per_substep": 1e3 * c.wall_exchange_s / max(c.substeps, 1),
             "loop_mechanism_ms_per_step": 1e3 * c.wall_mech_s / max(c.mech_steps, 1),
             "loop_cpu_per_wall": getattr(self, "loop_cpu_per_wall", None),
-            "dem_threads_pinned": len(self.td.thread_pinning()) if hasattr(self.td, "thread_pinning") else 0,
+            "dem_threads_pinned": len(self.td.thread_pinning()),
             # neighbour-list work in this run (since its start or resume): full rebuilds (a disc
             # moved half the skin) and wall-table-only ones (the bucket moved half the skin)
             "dem_rebuilds": int(self.sim.rebuilds - self._rebuilds0[0]),
-            "dem_wall_rebuilds": int(getattr(self.sim, "wall_rebuilds", 0) - self._rebuilds0[1]),
+            "dem_wall_rebuilds": int(self.sim.wall_rebuilds - self._rebuilds0[1]),
             "output_wall_s": dict(getattr(self, "out_wall", {})),
             # GIF cost against the coupled loop: time it held the run, and its CPU time
             # (rendering runs in a background thread, so on a loaded machine both matter)

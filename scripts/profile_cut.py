@@ -21,8 +21,6 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-NO_POSE = (-1, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
-
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -36,49 +34,48 @@ def main(argv=None) -> int:
 
     import taichi_dem as td
     from taichi_dem import kernels as K
+    from taichi_dem.simulation import _NO_POSE
 
     td.init("cpu", "f64", **({} if a.threads is None else {"cpu_max_num_threads": a.threads}))
     sim = td.Simulation.load(a.state)
     sim.step(4)                                   # build, compile, first rebuild
     K.copy_rows(sim._state[sim._cur], sim._state[1 - sim._cur], sim._n)
 
-    def substeps(per_launch, energy):
+    def substeps(per_launch, energy, reps):
         kern = K.substep4 if per_launch == 4 else K.substep
         out = []
-        for _ in range(a.reps):
+        for _ in range(reps):
             c = sim._cur
             t0 = time.perf_counter()
             ret = kern(sim._state[c], sim._state[1 - c], sim._props, sim._nbr, sim._hist, sim._wnbr[0],
                        sim._whist[0], sim._geo, sim._iaux, sim._eacc, sim._tagacc, sim._n, 1e30,
-                       sim._rolling, energy, *NO_POSE)
+                       sim._rolling, energy, *_NO_POSE)
             out.append((time.perf_counter() - t0) / per_launch)
             sim._cur = c ^ ((ret >> 16) & 1)
         return np.array(out) * 1e3
 
-    def rebuilds(fn):
+    def rebuilds(fn, reps):
         out = []
-        for _ in range(a.reps):
+        for _ in range(reps):
             t0 = time.perf_counter()
             fn()
             out.append(time.perf_counter() - t0)
         return np.array(out) * 1e3
 
-    lines = [("substep, 1 per launch, ledger on", lambda: substeps(1, True)),
-             ("substep, 1 per launch, ledger off", lambda: substeps(1, False)),
-             ("substep, 4 per launch, ledger on", lambda: substeps(4, True)),
-             ("substep, 4 per launch, ledger off", lambda: substeps(4, False)),
-             ("full rebuild", lambda: rebuilds(sim._rebuild)),
-             ("wall-table rebuild", lambda: rebuilds(sim._rebuild_walls))]
+    lines = [("substep, 1 per launch, ledger on", lambda r: substeps(1, True, r)),
+             ("substep, 1 per launch, ledger off", lambda r: substeps(1, False, r)),
+             ("substep, 4 per launch, ledger on", lambda r: substeps(4, True, r)),
+             ("substep, 4 per launch, ledger off", lambda r: substeps(4, False, r)),
+             ("full rebuild", lambda r: rebuilds(sim._rebuild, r)),
+             ("wall-table rebuild", lambda r: rebuilds(sim._rebuild_walls, r))]
     for _, f in lines:                            # compile every variant before timing any
-        a_reps, a.reps = a.reps, 1
-        f()
-        a.reps = a_reps
+        f(1)
     print(f"{sim.n_discs} discs, {sim._maxn} neighbour slots, rolling={sim._rolling}, "
           f"{len(sim._bodies)} bodies, {sim._seg_local.shape[0]} segments")
     print(f"{'':36s} {'min ms':>8} {'median':>8} {'cpu/wall':>8}")
     for name, f in lines:
         c0, w0 = time.process_time(), time.perf_counter()
-        t = f()
+        t = f(a.reps)
         ti.sync()
         cw = (time.process_time() - c0) / (time.perf_counter() - w0)
         print(f"{name:36s} {t.min():8.3f} {np.median(t):8.3f} {cw:8.2f}", flush=True)

@@ -27,8 +27,8 @@ class BodyRecord:
     pose_at_rebuild: tuple = (0.0, 0.0, 0.0)
 
     def displacement_since_rebuild(self) -> float:
-        """Bound on any vertex's displacement since the last neighbour rebuild [m]:
-        |dX| + |d angle| * radius (rigid motion)."""
+        """Bound on any vertex's displacement since the wall table was last listed (a full or a
+        wall-table rebuild) [m]: |dX| + |d angle| * radius (rigid motion)."""
         x0, y0, a0 = self.pose_at_rebuild
         x, y, a = self.pose[0], self.pose[1], self.pose[2]
         return math.hypot(x - x0, y - y0) + abs(a - a0) * self.radius_m

@@ -85,19 +85,41 @@ def _body_near(geo: ti.template(), gb, x, y, rc):
 
 
 @ti.func
-def _count_near(geo: ti.template(), x, y, rc):
-    """Number of segments within rc of (x, y); a body's segments are tested only when its box is
-    near (most discs are far from every body but the floor and side walls)."""
+def _near_segments(geo: ti.template(), x, y, rc, wnbr: ti.template(), a, write: ti.template()):
+    """Number of segments within rc of (x, y), in index order; with ``write`` the first MAXS of
+    them also go to wall-table row a.  A body's segments are tested only when its box is near (most
+    discs are far from every body but the floor and side walls)."""
     ob = _i(geo, L.OB)
     os_ = _i(geo, L.OS)
+    maxs = _i(geo, L.MAXS)
     cnt = 0
     for b in range(_i(geo, L.NBODY)):
         gb = ob + L.BODY_W * b
         if _body_near(geo, gb, x, y, rc):
             for s in range(_i(geo, gb + L.BS0), _i(geo, gb + L.BS1)):
                 if _segment_near(geo, os_ + L.SEG_W * s, x, y, rc):
+                    if ti.static(write):
+                        if cnt < maxs:
+                            wnbr[a, 1 + cnt] = s
                     cnt += 1
     return cnt
+
+
+@ti.func
+def _mark_near(geo: ti.template(), iaux: ti.template(), wlist: ti.template(), wnbr: ti.template(), i,
+               x, y, rc):
+    """Disc i's count of segments within rc into wlist[1 + i] (its wall-table row is made from
+    it), flagging SEG_OVERFLOW beyond MAXS."""
+    scnt = _near_segments(geo, x, y, rc, wnbr, 0, False)
+    if scnt > _i(geo, L.MAXS):
+        _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
+    wlist[1 + i] = scnt
+
+
+@ti.func
+def _ref_displacement(state: ti.template(), props: ti.template(), i):
+    """Disc i's displacement since its position at the last full rebuild (props PXR, PYR) [m]."""
+    return ti.sqrt((state[i, L.SX] - props[i, L.PXR]) ** 2 + (state[i, L.SY] - props[i, L.PYR]) ** 2)
 
 
 @ti.func
@@ -113,8 +135,6 @@ def _wall_table(state: ti.template(), props: ti.template(), cells: ti.template()
     so no contact is missed (see Simulation.step)."""
     maxn = _i(geo, L.MAXN)
     maxs = _i(geo, L.MAXS)
-    ob = _i(geo, L.OB)
-    os_ = _i(geo, L.OS)
     skin = geo[L.SKIN]
     wcap = wnbr_new.shape[0]
     # compact list of discs near segments, in disc order (serial: deterministic wall-table rows);
@@ -142,17 +162,8 @@ def _wall_table(state: ti.template(), props: ti.template(), cells: ti.template()
         if iaux[L.FLAG_BITS] & (L.ERRORS | L.WALL_OVERFLOW) == 0:
             i = wlist[1 + a]
             nbr[i, maxn + 1] = a
-            x = state[i, L.SX]
-            y = state[i, L.SY]
-            rc = state[i, L.SR] + skin + ti.sqrt((x - props[i, L.PXR]) ** 2 + (y - props[i, L.PYR]) ** 2)
-            scnt = 0
-            for b in range(_i(geo, L.NBODY)):
-                gb = ob + L.BODY_W * b
-                if _body_near(geo, gb, x, y, rc):
-                    for s in range(_i(geo, gb + L.BS0), _i(geo, gb + L.BS1)):
-                        if scnt < maxs and _segment_near(geo, os_ + L.SEG_W * s, x, y, rc):
-                            wnbr_new[a, 1 + scnt] = s
-                            scnt += 1
+            rc = state[i, L.SR] + skin + _ref_displacement(state, props, i)
+            scnt = ti.min(_near_segments(geo, state[i, L.SX], state[i, L.SY], rc, wnbr_new, a, True), maxs)
             wnbr_new[a, 0] = scnt
             so = cells[nc + n + i]               # this disc's row in the old table, -1 if none
             sold = 0
@@ -186,7 +197,6 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
     ncy = _i(geo, L.NCY)
     cap = _i(geo, L.CELLCAP)                 # 0: no limit
     maxn = _i(geo, L.MAXN)
-    maxs = _i(geo, L.MAXS)
     xmin = geo[L.XMIN]
     ymin = geo[L.YMIN]
     xmax = geo[L.XMAX]
@@ -291,10 +301,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
                         for q in ti.static(range(hw)):
                             hist[i, hw * a + q] = h_old[hw * b + q]
             # segments near the disc: counted here, listed in the wall table below
-            scnt = _count_near(geo, x, y, ri + skin)
-            if scnt > maxs:
-                _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
-            wlist[1 + i] = scnt
+            _mark_near(geo, iaux, wlist, wnbr_new, i, x, y, ri + skin)
     _wall_table(state, props, cells, nbr, wnbr_old, whist_old, wnbr_new, whist_new, geo, iaux, wlist,
                 n, nc)
     return iaux[L.FLAG_BITS] | (wlist[0] << 8)
@@ -307,20 +314,14 @@ def rebuild_walls(state: nd, props: nd, cells: nd, nbr: nd, wnbr_old: nd, whist_
     still valid (the host calls it with no flag pending).  Cutoff r_i + skin + e_i (see
     _wall_table); returns flags | (discs near segments << 8) like :func:`rebuild`."""
     maxn = _i(geo, L.MAXN)
-    maxs = _i(geo, L.MAXS)
     skin = geo[L.SKIN]
     nc = _i(geo, L.NCX) * _i(geo, L.NCY)
     iaux[L.FLAG_BITS] = 0
     _body_boxes(geo)
     for i in range(n):
-        x = state[i, L.SX]
-        y = state[i, L.SY]
-        e = ti.sqrt((x - props[i, L.PXR]) ** 2 + (y - props[i, L.PYR]) ** 2)    # m
         cells[nc + n + i] = nbr[i, maxn + 1]        # the old wall slot
-        scnt = _count_near(geo, x, y, state[i, L.SR] + skin + e)
-        if scnt > maxs:
-            _set_flag(iaux, L.SEG_OVERFLOW, i, scnt)
-        wlist[1 + i] = scnt
+        _mark_near(geo, iaux, wlist, wnbr_new, i, state[i, L.SX], state[i, L.SY],
+                   state[i, L.SR] + skin + _ref_displacement(state, props, i))
     _wall_table(state, props, cells, nbr, wnbr_old, whist_old, wnbr_new, whist_new, geo, iaux, wlist,
                 n, nc)
     return iaux[L.FLAG_BITS] | (wlist[0] << 8)

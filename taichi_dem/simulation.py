@@ -732,8 +732,7 @@ class Simulation:
             self._flush_pose()                       # one pose rides in a launch; others go alone
         # written into geo by the next substep launch (or by _flush_pose before anything else reads it)
         self._pending_pose = (rec.index, x, y, math.cos(angle), math.sin(angle), vx, vy, omega)
-        x0, y0, a0 = rec.pose_at_rebuild
-        d = math.hypot(x - x0, y - y0) + abs(angle - a0) * rec.radius_m   # rigid-motion bound, m
+        d = rec.displacement_since_rebuild()
         if d > self._body_disp:
             self._body_disp = d
 
