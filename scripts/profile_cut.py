@@ -39,7 +39,6 @@ def main(argv=None) -> int:
     td.init("cpu", "f64", **({} if a.threads is None else {"cpu_max_num_threads": a.threads}))
     sim = td.Simulation.load(a.state)
     sim.step(4)                                   # build, compile, first rebuild
-    K.copy_rows(sim._state[sim._cur], sim._state[1 - sim._cur], sim._n)
 
     def substeps(per_launch, energy, reps):
         kern = K.substep4 if per_launch == 4 else K.substep
@@ -48,7 +47,7 @@ def main(argv=None) -> int:
             c = sim._cur
             t0 = time.perf_counter()
             ret = kern(sim._state[c], sim._state[1 - c], sim._props, sim._nbr, sim._hist, sim._wnbr[0],
-                       sim._whist[0], sim._geo, sim._iaux, sim._eacc, sim._tagacc, sim._n, 1e30,
+                       sim._whist[0], sim._geo, sim._iaux, sim._eacc, sim._tagacc, sim._ring, sim._n, 1e30,
                        sim._rolling, energy, *_NO_POSE)
             out.append((time.perf_counter() - t0) / per_launch)
             sim._cur = c ^ ((ret >> 16) & 1)

@@ -204,6 +204,7 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
     cell = geo[L.CELL]
     skin = geo[L.SKIN]
     iaux[L.FLAG_BITS] = 0
+    iaux[L.FLAG_NEED] = 0
     nc = ncx * ncy
     _body_boxes(geo)
     # counting sort of the discs by cell: cells = [end of each cell (nc)][disc ids by cell (n)]
@@ -280,8 +281,13 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
                                         nbr[i, 1 + cnt] = j
                                     cnt += 1
             if cnt > maxn:
+                # the row is left as it was (its old ids put back; the history is untouched), so
+                # the host may widen the rows and list again (Simulation._list_walls)
                 _set_flag(iaux, L.NBR_OVERFLOW, i, cnt)
-                cnt = maxn
+                ti.atomic_max(iaux[L.FLAG_NEED], cnt)
+                for b in range(nold):
+                    nbr[i, 1 + b] = ids_old[b]
+                cnt = -1
             # insertion sort: a deterministic order makes force sums reproducible
             for a in range(1, cnt):
                 v = nbr[i, 1 + a]
@@ -290,7 +296,8 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
                     nbr[i, 2 + b] = nbr[i, 1 + b]
                     b -= 1
                 nbr[i, 2 + b] = v
-            nbr[i, 0] = cnt
+            if cnt >= 0:
+                nbr[i, 0] = cnt
             # carry history: match partner ids in the old list
             for a in range(cnt):
                 j = nbr[i, 1 + a]
@@ -301,7 +308,8 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
                         for q in ti.static(range(hw)):
                             hist[i, hw * a + q] = h_old[hw * b + q]
             # segments near the disc: counted here, listed in the wall table below
-            _mark_near(geo, iaux, wlist, wnbr_new, i, x, y, ri + skin)
+            if cnt >= 0:
+                _mark_near(geo, iaux, wlist, wnbr_new, i, x, y, ri + skin)
     _wall_table(state, props, cells, nbr, wnbr_old, whist_old, wnbr_new, whist_new, geo, iaux, wlist,
                 n, nc)
     return iaux[L.FLAG_BITS] | (wlist[0] << 8)
@@ -349,12 +357,63 @@ def _apply_pose(geo: ti.template(), b, x, y, c, s, vx, vy, w):
 
 
 @ti.func
+def _integrate(src: ti.template(), dst: ti.template(), props: ti.template(), iaux: ti.template(),
+               eacc: ti.template(), i, fx, fy, tq, fsum, dt, gx, gy, damp, thr2,
+               energy: ti.template()):
+    """Disc i's semi-implicit Euler step from ``src`` into ``dst`` under force (fx, fy) [N] and
+    torque tq [N m]: v(t+dt) = v + a(t) dt, x(t+dt) = x + v(t+dt) dt; flags a rebuild when the disc
+    has moved more than sqrt(thr2) since the last one."""
+    xi_ = src[i, L.SX]
+    yi = src[i, L.SY]
+    ri = src[i, L.SR]
+    mi = src[i, L.SM]
+    vx = src[i, L.SVX] + (fx * props[i, L.PIM] + gx) * dt
+    vy = src[i, L.SVY] + (fy * props[i, L.PIM] + gy) * dt
+    w = src[i, L.SW] + tq * props[i, L.PII] * dt
+    if damp > 0.0:
+        # background drag -gamma m v (bed preparation), implicit: v / (1 + gamma dt)
+        f = 1.0 / (1.0 + damp * dt)
+        if ti.static(energy):
+            eacc[i] += 0.5 * mi * (vx * vx + vy * vy) * (1.0 - f * f) \
+                + 0.25 * mi * ri * ri * w * w * (1.0 - f * f)      # KE removed, J (I = m r^2/2)
+        vx *= f
+        vy *= f
+        w *= f
+    x = xi_ + vx * dt
+    y = yi + vy * dt
+    dst[i, L.SX] = x
+    dst[i, L.SY] = y
+    dst[i, L.SVX] = vx
+    dst[i, L.SVY] = vy
+    dst[i, L.SW] = w
+    dst[i, L.SR] = ri
+    dst[i, L.SM] = mi
+    dst[i, L.SF] = fsum
+    ddx = x - props[i, L.PXR]
+    ddy = y - props[i, L.PYR]
+    if not (ddx * ddx + ddy * ddy <= thr2):     # also true for NaN
+        ti.atomic_or(iaux[L.FLAG_BITS], L.REBUILD)
+
+
+@ti.func
 def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: ti.template(),
              hist: ti.template(), wnbr: ti.template(), whist: ti.template(), geo: ti.template(),
-             iaux: ti.template(), eacc: ti.template(), tagacc: ti.template(), n, thr2,
-             rolling: ti.template(), energy: ti.template()):
+             iaux: ti.template(), eacc: ti.template(), tagacc: ti.template(), ring: ti.template(),
+             n, thr2, rolling: ti.template(), energy: ti.template()):
     """One semi-implicit (symplectic) Euler step: forces at ``src`` state, v += a dt, x += v dt into
-    ``dst`` (ping-pong buffers, so every disc computes its own forces without atomics).
+    ``dst`` (ping-pong buffers: every disc reads its partners' old state while the new is written).
+
+    Most disc-disc contacts are computed once (Newton's third law), without atomics: the discs are
+    cut into blocks of BLK consecutive ids, one thread per block, and a block's discs are taken in
+    id order.  A pair inside one block whose ids differ by less than RING (a power of 2) is
+    computed by its lower id, which adds the partner's share into slot (partner id mod RING) of the
+    block's ring of accumulators; the partner, reached later by the same thread, takes it and
+    zeroes the slot.  The ring (RING x 4 floats per block) stays in the core's cache, where a
+    per-disc accumulator array would cost a trip to memory per disc.  Any other pair (across two
+    blocks, or ids far apart) is computed by both discs, each for itself, as a one-pass scheme
+    does.  History: a pair computed once keeps its spring in the lower id's slot, one computed
+    twice in both (mirror_history makes both slots agree after a load, whatever blocks the saving
+    run used).  With BLK = 1 (non-CPU archs) every pair is computed twice, as a GPU wants.
 
     ``tagacc`` (n_tags, 3), a host numpy array, receives per segment tag the force of the discs on
     it and its moment about the domain centre (fx N, fy N, m N m): only discs touching a segment
@@ -395,177 +454,183 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
     wmu_r = geo[L.WALL + L.MU_R]
     wcoh = geo[L.WALL + L.COH]
     wclip = _i(geo, L.WALL + L.CLIP)
-    for i in range(n):
-        if iaux[L.FLAG_GO] != 0:
-            xi_ = src[i, L.SX]
-            yi = src[i, L.SY]
-            vxi = src[i, L.SVX]
-            vyi = src[i, L.SVY]
-            wi = src[i, L.SW]
-            ri = src[i, L.SR]
-            mi = src[i, L.SM]
-            fx = 0.0
-            fy = 0.0
-            tq = 0.0
-            fsum = 0.0
-            ed = 0.0
-            nn = nbr[i, 0]
-            for k in range(nn):
-                j = nbr[i, 1 + k]
-                dx = src[j, L.SX] - xi_
-                dy = src[j, L.SY] - yi
-                rj = src[j, L.SR]
-                rs = ri + rj
-                d2 = dx * dx + dy * dy
-                if d2 < rs * rs:
-                    d = ti.sqrt(d2)
-                    inv_d = 1.0 / d
-                    nx = dx * inv_d
-                    ny = dy * inv_d
-                    delta = rs - d
-                    if delta > ovl * ti.min(ri, rj):
-                        _set_flag(iaux, L.OVERLAP, i, j)
-                    wj = src[j, L.SW]
-                    mj = src[j, L.SM]
-                    rvx = vxi - src[j, L.SVX]
-                    rvy = vyi - src[j, L.SVY]
-                    vn = rvx * nx + rvy * ny
-                    vt = -rvx * ny + rvy * nx + wi * ri + wj * rj
-                    mr_old = 0.0
-                    if ti.static(rolling):
-                        mr_old = hist[i, hw * k + 1]
-                    fn, ft, xin, mr, mrn, p = linear_law(
-                        delta, vn, vt, wi - wj, hist[i, hw * k], mr_old,
-                        ti.sqrt(mi * mj / (mi + mj)), ri * rj / rs, dt, k_n, c_n, k_t, c_t, mu,
-                        mu_r, coh, clip, rolling)          # sqrt(m_eff), kg^0.5
-                    hist[i, hw * k] = xin
-                    if ti.static(rolling):
-                        hist[i, hw * k + 1] = mrn
-                    fx += -fn * nx - ft * ny
-                    fy += -fn * ny + ft * nx
-                    tq += ri * ft + mr
-                    fsum += ti.abs(fn)
-                    if ti.static(energy):
-                        # the pair's dissipation, counted once (by its lower index; both discs
-                        # compute the same contact), J
-                        if j > i:
+    blk = _i(geo, L.BLK)
+    wr = _i(geo, L.RING)                     # ring slots per block (a power of 2)
+    # Taichi's CPU backend hands a range-for to its threads in chunks of up to 512 iterations, so a
+    # loop over a few blocks would run on one thread: block bk is iteration 512 bk of the loop
+    # (single-disc blocks, off the CPU: iteration bk)
+    stride = L.BLOCK_STRIDE if blk > 1 else 1
+    for t in range(stride * ((n + blk - 1) // blk)):
+        if t % stride == 0 and iaux[L.FLAG_GO] != 0:
+            bk = t // stride
+            i_beg = bk * blk
+            i_end = ti.min(n, i_beg + blk)
+            r0 = bk * wr
+            for i in range(i_beg, i_end):
+                xi_ = src[i, L.SX]
+                yi = src[i, L.SY]
+                vxi = src[i, L.SVX]
+                vyi = src[i, L.SVY]
+                wi = src[i, L.SW]
+                ri = src[i, L.SR]
+                mi = src[i, L.SM]
+                fx = 0.0
+                fy = 0.0
+                tq = 0.0
+                fsum = 0.0
+                ed = 0.0
+                nn = nbr[i, 0]
+                for k in range(nn):
+                    j = nbr[i, 1 + k]
+                    # computed once (by the lower id): same block and ids less than RING apart
+                    once = j >= i_beg and j < i_end and ti.abs(j - i) < wr
+                    if j > i or not once:            # else the lower partner did this pair
+                        dx = src[j, L.SX] - xi_
+                        dy = src[j, L.SY] - yi
+                        rj = src[j, L.SR]
+                        rs = ri + rj
+                        d2 = dx * dx + dy * dy
+                        if d2 < rs * rs:
+                            d = ti.sqrt(d2)
+                            inv_d = 1.0 / d
+                            nx = dx * inv_d
+                            ny = dy * inv_d
+                            delta = rs - d
+                            if delta > ovl * ti.min(ri, rj):
+                                _set_flag(iaux, L.OVERLAP, i, j)
+                            wj = src[j, L.SW]
+                            mj = src[j, L.SM]
+                            rvx = vxi - src[j, L.SVX]
+                            rvy = vyi - src[j, L.SVY]
+                            vn = rvx * nx + rvy * ny
+                            vt = -rvx * ny + rvy * nx + wi * ri + wj * rj
+                            mr_old = 0.0
+                            if ti.static(rolling):
+                                mr_old = hist[i, hw * k + 1]
+                            fn, ft, xin, mr, mrn, p = linear_law(
+                                delta, vn, vt, wi - wj, hist[i, hw * k], mr_old,
+                                ti.sqrt(mi * mj / (mi + mj)), ri * rj / rs, dt, k_n, c_n, k_t, c_t, mu,
+                                mu_r, coh, clip, rolling)          # sqrt(m_eff), kg^0.5
+                            hist[i, hw * k] = xin
+                            if ti.static(rolling):
+                                hist[i, hw * k + 1] = mrn
+                            cfx = -fn * nx - ft * ny          # force on i, N
+                            cfy = -fn * ny + ft * nx
+                            fx += cfx
+                            fy += cfy
+                            tq += ri * ft + mr
+                            afn = ti.abs(fn)
+                            fsum += afn
+                            if ti.static(energy):
+                                # the pair's dissipation, counted once (by its lower id), J
+                                if j > i:
+                                    ed += p * dt
+                            if once:
+                                # on j: -F, and the torque r_j f_t - m_r (the contact point is
+                                # -r_j n from j, the rolling couple is opposite), N and N m
+                                q = r0 + (j & (wr - 1))
+                                ring[q, 0] -= cfx
+                                ring[q, 1] -= cfy
+                                ring[q, 2] += rj * ft - mr
+                                ring[q, 3] += afn
+                        else:
+                            hist[i, hw * k] = 0.0
+                            if ti.static(rolling):
+                                hist[i, hw * k + 1] = 0.0
+                ws = nbr[i, maxn + 1]                # this disc's wall-table row, -1 if none
+                ns = 0
+                if ws >= 0:
+                    ns = wnbr[ws, 0]
+                for k in range(ns):
+                    s = wnbr[ws, 1 + k]
+                    g = os_ + L.SEG_W * s
+                    cx, cy, u = _closest_on_segment(xi_, yi, geo[g], geo[g + 1], geo[g + 2], geo[g + 3])
+                    q = L.NFLAG + L.SEGI_W * s
+                    owned = not ((u <= 0.0 and iaux[q + 2] == 0) or (u >= 1.0 and iaux[q + 3] == 0))
+                    dx = cx - xi_
+                    dy = cy - yi
+                    d2 = dx * dx + dy * dy
+                    hk = L.HS_W * k
+                    if owned and d2 < ri * ri:
+                        d = ti.sqrt(d2)
+                        nx = 1.0
+                        ny = 0.0
+                        if d > 0.0:
+                            nx = dx / d
+                            ny = dy / d
+                        delta = ri - d
+                        if delta > ovl * ri:
+                            _set_flag(iaux, L.OVERLAP, i, -1 - s)
+                        b = iaux[q]
+                        gb = ob + L.BODY_W * b
+                        wb = geo[gb + L.BW]
+                        vbx = geo[gb + L.BVX] - wb * (cy - geo[gb + L.BY])    # v_body + omega x (c - X), m/s
+                        vby = geo[gb + L.BVY] + wb * (cx - geo[gb + L.BX])
+                        rvx = vxi - vbx
+                        rvy = vyi - vby
+                        vn = rvx * nx + rvy * ny
+                        vt = -rvx * ny + rvy * nx + wi * ri
+                        fn, ft, xin, mr, mrn, p = linear_law(
+                            delta, vn, vt, wi - wb, whist[ws, hk], whist[ws, hk + 1], ti.sqrt(mi), ri, dt,
+                            wk_n, wc_n, wk_t, wc_t, wmu, wmu_r, wcoh, wclip, rolling)
+                        whist[ws, hk] = xin
+                        if ti.static(rolling):
+                            whist[ws, hk + 1] = mrn
+                        cfx = -fn * nx - ft * ny
+                        cfy = -fn * ny + ft * nx
+                        fx += cfx
+                        fy += cfy
+                        tq += ri * ft + mr
+                        fsum += ti.abs(fn)
+                        whist[ws, hk + 2] = -cfx          # force on the segment, N
+                        whist[ws, hk + 3] = -cfy
+                        whist[ws, hk + 4] = cx            # contact point, m
+                        whist[ws, hk + 5] = cy
+                        tag = iaux[q + 1]
+                        ti.atomic_add(tagacc[tag, 0], -cfx)
+                        ti.atomic_add(tagacc[tag, 1], -cfy)
+                        # moment about the domain centre X: (c - X) x F_on_segment, N m
+                        ti.atomic_add(tagacc[tag, 2], -(cx - mx) * cfy + (cy - my) * cfx)
+                        if ti.static(energy):
                             ed += p * dt
-                else:
-                    hist[i, hw * k] = 0.0
-                    if ti.static(rolling):
-                        hist[i, hw * k + 1] = 0.0
-            ws = nbr[i, maxn + 1]                # this disc's wall-table row, -1 if none
-            ns = 0
-            if ws >= 0:
-                ns = wnbr[ws, 0]
-            for k in range(ns):
-                s = wnbr[ws, 1 + k]
-                g = os_ + L.SEG_W * s
-                cx, cy, u = _closest_on_segment(xi_, yi, geo[g], geo[g + 1], geo[g + 2], geo[g + 3])
-                q = L.NFLAG + L.SEGI_W * s
-                owned = not ((u <= 0.0 and iaux[q + 2] == 0) or (u >= 1.0 and iaux[q + 3] == 0))
-                dx = cx - xi_
-                dy = cy - yi
-                d2 = dx * dx + dy * dy
-                hk = L.HS_W * k
-                if owned and d2 < ri * ri:
-                    d = ti.sqrt(d2)
-                    nx = 1.0
-                    ny = 0.0
-                    if d > 0.0:
-                        nx = dx / d
-                        ny = dy / d
-                    delta = ri - d
-                    if delta > ovl * ri:
-                        _set_flag(iaux, L.OVERLAP, i, -1 - s)
-                    b = iaux[q]
-                    gb = ob + L.BODY_W * b
-                    wb = geo[gb + L.BW]
-                    vbx = geo[gb + L.BVX] - wb * (cy - geo[gb + L.BY])    # v_body + omega x (c - X), m/s
-                    vby = geo[gb + L.BVY] + wb * (cx - geo[gb + L.BX])
-                    rvx = vxi - vbx
-                    rvy = vyi - vby
-                    vn = rvx * nx + rvy * ny
-                    vt = -rvx * ny + rvy * nx + wi * ri
-                    fn, ft, xin, mr, mrn, p = linear_law(
-                        delta, vn, vt, wi - wb, whist[ws, hk], whist[ws, hk + 1], ti.sqrt(mi), ri, dt,
-                        wk_n, wc_n, wk_t, wc_t, wmu, wmu_r, wcoh, wclip, rolling)
-                    whist[ws, hk] = xin
-                    if ti.static(rolling):
-                        whist[ws, hk + 1] = mrn
-                    cfx = -fn * nx - ft * ny
-                    cfy = -fn * ny + ft * nx
-                    fx += cfx
-                    fy += cfy
-                    tq += ri * ft + mr
-                    fsum += ti.abs(fn)
-                    whist[ws, hk + 2] = -cfx          # force on the segment, N
-                    whist[ws, hk + 3] = -cfy
-                    whist[ws, hk + 4] = cx            # contact point, m
-                    whist[ws, hk + 5] = cy
-                    tag = iaux[q + 1]
-                    ti.atomic_add(tagacc[tag, 0], -cfx)
-                    ti.atomic_add(tagacc[tag, 1], -cfy)
-                    # moment about the domain centre X: (c - X) x F_on_segment, N m
-                    ti.atomic_add(tagacc[tag, 2], -(cx - mx) * cfy + (cy - my) * cfx)
-                    if ti.static(energy):
-                        ed += p * dt
-                        ti.atomic_add(eacc[n + b], (cfx * vbx + cfy * vby) * dt)   # work by body, J
-                else:
-                    whist[ws, hk] = 0.0
-                    whist[ws, hk + 1] = 0.0
-                    whist[ws, hk + 2] = 0.0
-                    whist[ws, hk + 3] = 0.0
-            # semi-implicit Euler: v(t+dt) = v + a(t) dt, x(t+dt) = x + v(t+dt) dt
-            vx = vxi + (fx * props[i, L.PIM] + gx) * dt
-            vy = vyi + (fy * props[i, L.PIM] + gy) * dt
-            w = wi + tq * props[i, L.PII] * dt
-            if damp > 0.0:
-                # background drag -gamma m v (bed preparation), implicit: v / (1 + gamma dt)
-                f = 1.0 / (1.0 + damp * dt)
+                            ti.atomic_add(eacc[n + b], (cfx * vbx + cfy * vby) * dt)   # work by body, J
+                    else:
+                        whist[ws, hk] = 0.0
+                        whist[ws, hk + 1] = 0.0
+                        whist[ws, hk + 2] = 0.0
+                        whist[ws, hk + 3] = 0.0
+                # the lower partners' shares (the slot is zero again for id i + RING), then step
+                if wr > 1:                           # RING = 1 (BLK = 1): no ring
+                    q = r0 + (i & (wr - 1))
+                    fx += ring[q, 0]
+                    fy += ring[q, 1]
+                    tq += ring[q, 2]
+                    fsum += ring[q, 3]
+                    for c in ti.static(range(4)):
+                        ring[q, c] = 0.0
                 if ti.static(energy):
-                    ed += 0.5 * mi * (vx * vx + vy * vy) * (1.0 - f * f) \
-                        + 0.25 * mi * ri * ri * w * w * (1.0 - f * f)      # KE removed, J (I = m r^2/2)
-                vx *= f
-                vy *= f
-                w *= f
-            x = xi_ + vx * dt
-            y = yi + vy * dt
-            dst[i, L.SX] = x
-            dst[i, L.SY] = y
-            dst[i, L.SVX] = vx
-            dst[i, L.SVY] = vy
-            dst[i, L.SW] = w
-            dst[i, L.SR] = ri
-            dst[i, L.SM] = mi
-            dst[i, L.SF] = fsum
-            ddx = x - props[i, L.PXR]
-            ddy = y - props[i, L.PYR]
-            if not (ddx * ddx + ddy * ddy <= thr2):     # also true for NaN
-                ti.atomic_or(iaux[L.FLAG_BITS], L.REBUILD)
-            if ti.static(energy):
-                eacc[i] += ed
-
-
+                    eacc[i] += ed
+                _integrate(src, dst, props, iaux, eacc, i, fx, fy, tq, fsum, dt, gx, gy, damp, thr2,
+                           energy)
 
 
 @ti.kernel
 def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
-            iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
+            iaux: nd, eacc: nd, tagacc: nd, ring: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
             energy: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
             pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """One substep (see :func:`_substep`) after placing body pb (pb < 0: none; the pose rides in the
     launch instead of a kernel of its own); returns flags | (substeps done << 16)."""
     iaux[L.FLAG_DONE] = 0
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
-    _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2, rolling,
-             energy)
+    _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
+             rolling, energy)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 
 @ti.kernel
 def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
-             iaux: nd, eacc: nd, tagacc: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
+             iaux: nd, eacc: nd, tagacc: nd, ring: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
              energy: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
              pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """Four substeps a->b->a->b->a in one launch (saves the Python and argument cost of three
@@ -575,10 +640,10 @@ def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, ge
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
-            _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2,
+            _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
                      rolling, energy)
         else:
-            _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, n, thr2,
+            _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
                      rolling, energy)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
@@ -637,11 +702,10 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
             dy = state[j, L.SY] - state[i, L.SY]
             rs = ri + state[j, L.SR]
             d2 = dx * dx + dy * dy
-            if d2 < rs * rs:
+            if j > i and d2 < rs * rs:
                 delta = rs - ti.sqrt(d2)
-                xi = hist[i, hw * k]
-                # half of 1/2 k delta^2 + 1/2 k_t xi^2: the pair is seen from both discs
-                el += 0.25 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)
+                xi = hist[i, hw * k]           # the lower id's slot always holds the spring
+                el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)   # J
         ws = nbr[i, maxn + 1]
         ns = 0
         if ws >= 0:
@@ -662,6 +726,48 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
         out[1] += ep
         out[2] += el
         out[3] += eacc[i]
+
+
+@ti.kernel
+def widen_rows(nbr: nd, hist: nd, nbr_new: nd, hist_new: nd, n: ti.i32, maxn: ti.i32,
+               maxn_new: ti.i32, rolling: ti.template()):
+    """Copy the neighbour rows and their history into rows of maxn_new >= maxn slots (the wall
+    slot moves to the end of the wider row; new slots are zero)."""
+    hw = ti.static(L.hist_width(rolling))
+    for i in range(n):
+        for k in range(maxn_new + 2):
+            nbr_new[i, k] = 0
+        for k in range(hw * maxn_new):
+            hist_new[i, k] = 0.0
+        for k in range(maxn + 1):
+            nbr_new[i, k] = nbr[i, k]
+        nbr_new[i, maxn_new + 1] = nbr[i, maxn + 1]
+        for k in range(hw * maxn):
+            hist_new[i, k] = hist[i, k]
+
+
+@ti.kernel
+def set_geo(geo: nd, k: ti.i32, v: ti.f64):
+    """geo[k] = v (one packed parameter)."""
+    geo[k] = v
+
+
+@ti.kernel
+def mirror_history(nbr: nd, hist: nd, n: ti.i32, rolling: ti.template()):
+    """Copy each pair's history from the lower id's slot into the higher id's (the spring xi is
+    the same seen from either disc, the rolling moment opposite: contact.linear_law's signs), so
+    that both slots hold it whatever block size the saving run used.  Only higher ids' slots for
+    lower partners are written, only lower ids' slots for higher partners read: no race."""
+    hw = ti.static(L.hist_width(rolling))
+    for i in range(n):
+        for k in range(nbr[i, 0]):
+            j = nbr[i, 1 + k]
+            if j < i:
+                for b in range(nbr[j, 0]):
+                    if nbr[j, 1 + b] == i:
+                        hist[i, hw * k] = hist[j, hw * b]
+                        if ti.static(rolling):
+                            hist[i, hw * k + 1] = -hist[j, hw * b + 1]
 
 
 @ti.kernel

@@ -10,14 +10,18 @@ WALL = 9                                                      # disc-segment law
 GX, GY, DT, SKIN, OVL = 18, 19, 20, 21, 22
 XMIN, YMIN, XMAX, YMAX, CELL, NCX, NCY = 23, 24, 25, 26, 27, 28, 29
 MAXN, MAXS, NSEG, NBODY, OB, OS, CELLCAP, DAMP = 30, 31, 32, 33, 34, 35, 36, 37
+BLK = 38        # discs per block of the substep's pair pass (kernels._substep); 1 off the CPU
+RING = 39       # accumulator slots per block (a power of 2, kernels._substep)
 NPARAM = 40
+BLOCK_STRIDE = 512   # a block is every 512th iteration of its range-for (Taichi's CPU chunk size)
+RING_MAX = 4096      # most ring slots per block: pairs of ids further apart are computed twice
 BODY_W = 11     # per body: x, y, vx, vy, omega (world), first and end segment, bounding box
 BX, BY, BVX, BVY, BW, BS0, BS1, BXMIN, BYMIN, BXMAX, BYMAX = range(11)   # the box (world, m) is
 # rewritten by every list rebuild, so only rebuilds read it
 SEG_W = 8       # ax, ay, bx, by (world), then the same in the body frame
 
 # --- iaux (int, 1-D): flags then segments (4 ints each: body, tag, owns_end_a, owns_end_b)
-FLAG_BITS, FLAG_DISC, FLAG_OTHER, FLAG_CELL, FLAG_GO, FLAG_DONE = 0, 1, 2, 3, 4, 5
+FLAG_BITS, FLAG_DISC, FLAG_OTHER, FLAG_CELL, FLAG_GO, FLAG_DONE, FLAG_NEED = 0, 1, 2, 3, 4, 5, 6
 NFLAG = 8
 SEGI_W = 4
 
@@ -49,6 +53,9 @@ PROPS_W = 4
 # Keeping these out of the per-disc rows keeps the rows of the many discs far from any wall short.
 HS_W = 6
 NBR_CAP = 64    # most neighbour slots a disc may have (the in-place rebuild copies its row locally)
+NBR_AUTO_START = 8   # neighbour slots a new simulation starts with unless max_neighbours is given:
+# the rows grow when a rebuild finds a disc with more partners (a settled 2-D bed has 6 or fewer),
+# since the substep streams whole rows and row width costs time as well as memory
 
 
 def hist_width(rolling: bool) -> int:

@@ -60,6 +60,23 @@ def _as_real_array(name, value, shape_tail, n=None):
     return a
 
 
+def _narrow_saved_rows(data, hw: int) -> int:
+    """Cut saved neighbour and history rows (width data["maxn"]) to the slots their discs use, or
+    NBR_AUTO_START if more; returns the width.  (Rows grow again when needed: a save's rows may be
+    wider than its discs need now, e.g. a bed cached before rows grew on demand.)"""
+    maxn = int(data["maxn"])
+    nbr = data["nbr"]
+    need = max(L.NBR_AUTO_START, int(nbr[:, 0].max()) if nbr.shape[0] else 0)
+    if need >= maxn:
+        return maxn
+    cut = np.empty((nbr.shape[0], need + 2), dtype=nbr.dtype)
+    cut[:, :need + 1] = nbr[:, :need + 1]
+    cut[:, need + 1] = nbr[:, maxn + 1]                 # the wall slot ends the row
+    data["nbr"] = cut
+    data["hist"] = np.ascontiguousarray(data["hist"][:, :hw * need])
+    return need
+
+
 class _LazyArrays(dict):
     """The arrays of an open .npz, each read from the file on first access; ``pop`` hands one over
     without keeping it, so a load holds at most one saved array besides the engine's."""
@@ -189,6 +206,7 @@ class Simulation:
         self._pending_pose = None       # (body, x, y, cos, sin, vx, vy, omega) for the next launch
         self.rebuilds = 0               # full neighbour-list rebuilds
         self.wall_rebuilds = 0          # wall-table-only rebuilds (a body moved, the discs did not)
+        self.neighbour_row_growths = 0  # times the neighbour rows were widened (max_neighbours=None)
 
     # ------------------------------------------------------------------ building the scene
     def add_discs(self, x, radius, density, v=None, omega=None) -> np.ndarray:
@@ -433,8 +451,16 @@ class Simulation:
         self._grid = (dom, cell, ncx, ncy)
         # capacities from packing bounds (densest packing of the smallest discs), plus margin
         cap = int(self._cellcap_user or 0)          # discs per cell: no limit unless asked for
-        maxn = self._maxn_user or int(math.ceil(
-            HEX_DENSITY * ((rmax + 2 * rmin + skin) ** 2 - rmax ** 2) / rmin ** 2)) + 3
+        if self._maxn_user:
+            maxn = int(self._maxn_user)
+        elif restore is not None:
+            maxn = _narrow_saved_rows(restore, L.hist_width(
+                self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0))
+        else:
+            # the packing bound (densest packing of the smallest discs around the largest, plus a
+            # margin) caps the start; rows grow on demand (_grow_neighbour_rows)
+            maxn = min(L.NBR_AUTO_START, int(math.ceil(
+                HEX_DENSITY * ((rmax + 2 * rmin + skin) ** 2 - rmax ** 2) / rmin ** 2)) + 3)
         maxs = self.max_segments_per_disc
         self._cap, self._maxn, self._maxs = cap, maxn, maxs
         self._rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
@@ -456,6 +482,12 @@ class Simulation:
         state[:, L.SR] = self._r
         state[:, L.SM] = m
         self._state = [ti.ndarray(real, (n, L.STATE_W)), ti.ndarray(real, (n, L.STATE_W))]
+        self._blk = self._pair_block_size(n)
+        # the substep's per-block rings of force accumulators (kernels._substep): zero between substeps
+        self._ring_slots = 1 if self._blk == 1 else min(L.RING_MAX, 1 << (self._blk - 1).bit_length())
+        nring = 1 if self._ring_slots == 1 else -(-n // self._blk) * self._ring_slots
+        self._ring = ti.ndarray(real, (nring, 4))
+        self._ring.fill(0)
         self._props = ti.ndarray(real, (n, L.PROPS_W))
         self._nbr = ti.ndarray(ti.i32, (n, wi))        # rebuilt in place (kernels.rebuild)
         self._hist = ti.ndarray(real, (n, wh))
@@ -484,11 +516,29 @@ class Simulation:
                                     (self._wlist, "wlist", np.int32), (self._eacc, "eacc", self._np_real())):
                 dst.from_numpy(np.ascontiguousarray(restore.pop(key), dtype=dtype))
             self._geo_dirty = restore.get("geo_dirty", False)
+            # the saving run may have cut the pairs into other blocks: both slots of a pair agree
+            from . import kernels as K
+            K.mirror_history(self._nbr, self._hist, self._n, self._rolling)
         else:
             self._nbr.fill(0)
             self._hist.fill(0)
             self._rebuild()
         self._x = self._v = self._w = None       # the device holds the state from here on
+
+    def _pair_block_size(self, n: int) -> int:
+        """Discs per block of the substep's pair pass (kernels._substep): on the CPU about eight
+        blocks per thread, so that the threads share the work evenly while few pairs cross a block
+        (those are computed twice); 1 elsewhere (every pair computed by both discs, no serial
+        order).  ``_pair_block_user`` overrides it (tests)."""
+        import taichi as ti
+
+        if getattr(self, "_pair_block_user", None):
+            return int(self._pair_block_user)
+        cfg = ti.lang.impl.current_cfg()
+        if cfg.arch != ti.x64 and cfg.arch != ti.arm64:
+            return 1
+        threads = max(1, int(cfg.cpu_max_num_threads))
+        return max(64, -(-int(n) // (8 * threads)))
 
     def _wall_rows_estimate(self) -> int:
         """Initial rows of the wall-contact table: one layer of the smallest discs along every
@@ -537,6 +587,8 @@ class Simulation:
         geo[L.MAXN], geo[L.MAXS], geo[L.NSEG], geo[L.NBODY] = self._maxn, self._maxs, ns, nb
         geo[L.CELLCAP] = self._cap
         geo[L.DAMP] = self._damp
+        geo[L.BLK] = self._blk
+        geo[L.RING] = self._ring_slots
         ob = L.NPARAM
         os_ = ob + L.BODY_W * max(nb, 1)
         geo[L.OB], geo[L.OS] = ob, os_
@@ -607,6 +659,11 @@ class Simulation:
         while True:
             ret = launch()
             flags, near = ret & L.FLAG_MASK, ret >> 8
+            if flags & L.ERRORS == L.NBR_OVERFLOW and not self._maxn_user:
+                need = int(self._iaux.to_numpy()[L.FLAG_NEED])
+                if need <= L.NBR_CAP:           # rows too narrow: widen them, then list again
+                    self._grow_neighbour_rows(min(L.NBR_CAP, need + 2))
+                    continue
             if flags & L.ERRORS or not flags & L.WALL_OVERFLOW:
                 break
             self._alloc_wall_table(1, int(1.5 * near) + 64)     # grow, then list again
@@ -619,6 +676,20 @@ class Simulation:
         self._body_disp = 0.0
         if flags & L.ERRORS:
             self._raise(flags)
+
+    def _grow_neighbour_rows(self, maxn: int):
+        """Widen every disc's neighbour and history row to maxn slots, keeping their contents (a
+        rebuild found a disc with more partners than the rows hold)."""
+        import taichi as ti
+        from . import kernels as K
+
+        hw = L.hist_width(self._rolling)
+        nbr = ti.ndarray(ti.i32, (self._n, maxn + 2))
+        hist = ti.ndarray(real_dtype(), (self._n, hw * maxn))
+        K.widen_rows(self._nbr, self._hist, nbr, hist, self._n, self._maxn, maxn, self._rolling)
+        self._nbr, self._hist, self._maxn = nbr, hist, maxn
+        K.set_geo(self._geo, L.MAXN, float(maxn))
+        self.neighbour_row_growths += 1
 
     def _flush_pose(self):
         """Write a pose still waiting for the next substep launch into geo with its own kernel."""
@@ -648,8 +719,12 @@ class Simulation:
             msgs.append(f"cell {int(aux[L.FLAG_CELL])} holds {i} discs, more than cell_capacity={self._cap}; "
                         "pass a larger cell_capacity (or None: no limit)")
         if flags & L.NBR_OVERFLOW:
-            msgs.append(f"disc {i} at {pos(i)} has {other} neighbours, more than max_neighbours="
-                        f"{self._maxn}; pass a larger max_neighbours")
+            if self._maxn_user:
+                msgs.append(f"disc {i} at {pos(i)} has {other} neighbours, more than max_neighbours="
+                            f"{self._maxn}; pass a larger max_neighbours (or None: grown as needed)")
+            else:
+                msgs.append(f"disc {i} at {pos(i)} has {other} neighbours, more than the engine's "
+                            f"{L.NBR_CAP}; use a narrower radius range")
         if flags & L.SEG_OVERFLOW:
             msgs.append(f"disc {i} at {pos(i)} is near {other} segments, more than "
                         f"max_segments_per_disc={self._maxs}; pass a larger max_segments_per_disc")
@@ -682,7 +757,7 @@ class Simulation:
             kern = K.substep4 if left >= 4 else K.substep
             ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                        self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
-                       self._n, thr2, rolling, energy, *pose)
+                       self._ring, self._n, thr2, rolling, energy, *pose)
             done = ret >> 16
             flags = ret & 0xFFFF
             self._cur = c ^ (done & 1)
@@ -831,7 +906,8 @@ class Simulation:
                    neighbours=nb(self._nbr, 4), history=nb(self._hist, item),
                    wall_table=sum(nb(a, 4) for a in self._wnbr) + sum(nb(a, item) for a in self._whist),
                    cells=nb(self._cells, 4),
-                   other=nb(self._wlist, 4) + nb(self._eacc, item) + nb(self._geo, item) + nb(self._iaux, 4))
+                   other=nb(self._wlist, 4) + nb(self._ring, item) + nb(self._eacc, item) + nb(self._geo, item)
+                   + nb(self._iaux, 4))
         out["total"] = sum(out.values())
         out["per_disc"] = out["total"] / self._n
         return out
@@ -874,7 +950,8 @@ class Simulation:
                        pose_at_rebuild=list(b.pose_at_rebuild)) for b in self._bodies]
         meta = dict(config=self._config(), bodies=bodies, tags=[[b, str(t)] for b, t in self._tags],
                     steps=self._steps, t0=self._t0, dt=self._dt_cached, body_disp=self._body_disp,
-                    rebuilds=self.rebuilds, wall_rebuilds=self.wall_rebuilds, maxn=self._maxn,
+                    rebuilds=self.rebuilds, wall_rebuilds=self.wall_rebuilds,
+                    neighbour_row_growths=self.neighbour_row_growths, maxn=self._maxn,
                     maxs=self._maxs)
         f64 = lambda a: np.asarray(a, dtype=np.float64)
         # (name, thunk): each array is copied off the device only while it is written, so saving
@@ -927,7 +1004,7 @@ class Simulation:
         sim = cls(law=LinearSpringDashpot(**cfg["law"]), gravity=tuple(cfg["gravity"]),
                   thickness_m=cfg["thickness_m"], dt=cfg["dt"], wall_law=LinearSpringDashpot(**cfg["wall_law"]),
                   domain=cfg["domain"], dt_fraction=cfg["dt_fraction"], skin=cfg["skin"],
-                  max_overlap_fraction=cfg["max_overlap_fraction"], max_neighbours=meta["maxn"],
+                  max_overlap_fraction=cfg["max_overlap_fraction"], max_neighbours=cfg["max_neighbours"],
                   max_segments_per_disc=meta["maxs"], cell_capacity=cfg["cell_capacity"],
                   track_energy=cfg["track_energy"],
                   background_damping_per_s=cfg.get("background_damping_per_s", 0.0))
@@ -946,6 +1023,8 @@ class Simulation:
         sim._steps, sim._t0 = int(meta["steps"]), float(meta["t0"])   # time = t0 + steps dt, as before
         sim.rebuilds = int(meta["rebuilds"])
         sim.wall_rebuilds = int(meta.get("wall_rebuilds", 0))
+        sim.neighbour_row_growths = int(meta.get("neighbour_row_growths", 0))
+        data["maxn"] = int(meta["maxn"])
         sim._build(restore=data)       # it pops each saved array as it moves it to the device
         sim._dt_cached = float(meta["dt"])
         sim._body_disp = float(meta["body_disp"])

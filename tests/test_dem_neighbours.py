@@ -84,3 +84,92 @@ def test_spring_history_survives_rebuilds(taichi_runtime):
     sim.advance(0.2)
     assert sim.rebuilds - rb0 > 100
     assert np.linalg.norm(sim.positions()[0] - x0) < 1e-3 * r
+
+
+def _pile_on_a_big_disc(td, tmp_path=None, **kw):
+    """Small discs (r = 0.05 m) falling onto a big one (r = 0.3 m) on a floor: the big disc's
+    partners grow from 0 to well over NBR_AUTO_START while the pile forms."""
+    law = td.LinearSpringDashpot(k_n=5e6, restitution=0.3, friction=0.5, rolling_friction=0.05)
+    sim = td.Simulation(law=law, gravity=(0.0, -9.81), domain=((-1.0, -0.1), (1.0, 2.0)), **kw)
+    sim.add_segment((-1.0, 0.0), (1.0, 0.0))
+    sim.add_segment((-1.0, 0.0), (-1.0, 2.0))
+    sim.add_segment((1.0, 0.0), (1.0, 2.0))
+    gx, gy = np.meshgrid(np.linspace(-0.6, 0.6, 11), np.linspace(0.72, 1.2, 5))
+    x = np.vstack([[0.0, 0.3], np.column_stack([gx.ravel(), gy.ravel()])])
+    r = np.r_[0.3, np.full(gx.size, 0.05)]
+    sim.add_discs(x=x, radius=r, density=1000.0)
+    return sim
+
+
+def test_neighbour_rows_grow_mid_run_without_changing_the_trajectory(taichi_runtime, tmp_path):
+    """max_neighbours=None starts with NBR_AUTO_START slots and widens the rows when a rebuild
+    finds more partners: the run is bit for bit the one with wide rows from the start (same sorted
+    lists, history copied across), and a save after the growth loads and continues exactly."""
+    td = taichi_runtime
+    from taichi_dem import layout as L
+
+    grown = _pile_on_a_big_disc(td)
+    wide = _pile_on_a_big_disc(td, max_neighbours=40)
+    grown.step(10)
+    assert grown._maxn == L.NBR_AUTO_START and grown.neighbour_row_growths == 0
+    n_steps = int(round(0.5 / grown.dt))
+    grown.step(n_steps)
+    wide.step(10 + n_steps)
+    partners = np.bincount(grown.neighbour_pairs().ravel(), minlength=grown.n_discs)
+    assert partners[0] > L.NBR_AUTO_START                  # the pile formed on the big disc
+    assert grown.neighbour_row_growths >= 1 and grown._maxn >= partners[0]
+    assert np.array_equal(grown.positions(), wide.positions())
+    assert np.array_equal(grown.spins(), wide.spins())
+    grown.save(tmp_path / "grown.sim")
+    again = td.Simulation.load(tmp_path / "grown.sim")
+    assert again._maxn == grown._maxn and again.neighbour_row_growths == grown.neighbour_row_growths
+    grown.step(200)
+    again.step(200)
+    assert np.array_equal(grown.positions(), again.positions())
+
+
+def _stirred_bed(td, **kw):
+    """A dense polydisperse bed, stirred (random velocities and spins), with friction and rolling
+    resistance: most pairs in contact and sliding or rolling at their caps."""
+    law = td.LinearSpringDashpot(k_n=1e5, restitution=0.4, friction=0.5, rolling_friction=0.1)
+    x, r = td.fill_region(0.0, 0.0, 1.0, 0.5, 0.012, radius_max=0.02, method="random", seed=3)
+    sim = td.Simulation(law=law, gravity=(0.0, -9.81), domain=((-0.05, -0.05), (1.05, 1.0)), **kw)
+    for a, b in (((0.0, 0.0), (1.0, 0.0)), ((0.0, 0.0), (0.0, 1.0)), ((1.0, 0.0), (1.0, 1.0))):
+        sim.add_segment(a, b)
+    rng = np.random.default_rng(5)
+    sim.add_discs(x=x, radius=r, density=2000.0, v=rng.normal(0.0, 0.3, (len(r), 2)),
+                  omega=rng.normal(0.0, 20.0, len(r)))
+    return sim
+
+
+def test_pairs_computed_once_match_pairs_computed_by_both_discs(taichi_runtime):
+    """The substep computes a pair inside a block once and hands the partner its share (force -F,
+    torque r_j f_t - m_r); with blocks of one disc every pair is computed by both discs.  The two
+    must give the same motion up to the order of the force sums."""
+    td = taichi_runtime
+    once = _stirred_bed(td)
+    once._pair_block_user = 64                 # many blocks: pairs inside and across them
+    twice = _stirred_bed(td)
+    twice._pair_block_user = 1
+    once.step(300)
+    twice.step(300)
+    assert once._blk == 64 and twice._blk == 1 and once.n_discs > 5 * 64
+    assert np.abs(once.positions() - twice.positions()).max() < 1e-10
+    assert np.abs(once.spins() - twice.spins()).max() < 1e-6 * np.abs(twice.spins()).max()
+
+
+def test_a_save_continues_under_other_blocks(taichi_runtime, tmp_path, monkeypatch):
+    """A pair computed once keeps its spring only in the lower id's slot; a load copies it into
+    the higher id's, so a run saved with one block size continues under another (here blocks of
+    one disc, where every slot is read) as it would have gone on."""
+    td = taichi_runtime
+    sim = _stirred_bed(td)
+    sim._pair_block_user = 64
+    sim.step(150)
+    sim.save(tmp_path / "b64.sim")
+    monkeypatch.setattr(td.Simulation, "_pair_block_user", 1, raising=False)
+    other = td.Simulation.load(tmp_path / "b64.sim")
+    assert other._blk == 1
+    sim.step(150)
+    other.step(150)
+    assert np.abs(sim.positions() - other.positions()).max() < 1e-10
