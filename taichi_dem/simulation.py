@@ -60,6 +60,20 @@ def _as_real_array(name, value, shape_tail, n=None):
     return a
 
 
+_LAUNCHERS = None
+
+
+def _launchers():
+    """(substep, substep4) through the lean launch path (taichi_dem.launch), made once per process."""
+    global _LAUNCHERS
+    if _LAUNCHERS is None:
+        from . import kernels as K
+        from .launch import Launcher
+
+        _LAUNCHERS = (Launcher(K.substep), Launcher(K.substep4))
+    return _LAUNCHERS
+
+
 def _narrow_saved_rows(data, hw: int) -> int:
     """Cut saved neighbour and history rows (width data["maxn"]) to the slots their discs use, or
     NBR_AUTO_START if more; returns the width.  (Rows grow again when needed: a save's rows may be
@@ -732,8 +746,6 @@ class Simulation:
 
     def step(self, n: int = 1) -> None:
         """Advance n time steps of size dt."""
-        from . import kernels as K
-
         n = int(n)
         if n < 0:
             raise ValueError(f"step(n={n}): n must be >= 0")
@@ -754,7 +766,7 @@ class Simulation:
             pose = self._pending_pose or _NO_POSE
             self._pending_pose = None
             c = self._cur
-            kern = K.substep4 if left >= 4 else K.substep
+            kern = _launchers()[1 if left >= 4 else 0]
             ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                        self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
                        self._ring, self._n, thr2, rolling, energy, *pose)

@@ -1,11 +1,13 @@
 """The runtime binds Taichi's CPU workers to cores when it has one worker per core, and not
-otherwise (a sweep's single-threaded runs, TAICHI_DEM_PIN_THREADS=0)."""
+otherwise (a sweep's single-threaded runs, TAICHI_DEM_PIN_THREADS=0); the lean launch path steps as
+the normal kernel call does."""
 import json
 import os
 import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 linux_multicore = pytest.mark.skipif(
@@ -60,3 +62,42 @@ def test_no_binding_with_fewer_workers_than_cores_or_when_turned_off():
     assert _child_pinning(env_extra={"TAICHI_DEM_PIN_THREADS": "0"}) == []
     assert _child_pinning(pin_threads=False) == []
     assert len(_child_pinning(env_extra={"TAICHI_DEM_PIN_THREADS": "1"})) == len(os.sched_getaffinity(0))
+
+
+def test_the_lean_launch_path_steps_exactly_as_the_normal_call(taichi_runtime):
+    """taichi_dem.launch.Launcher skips Taichi's per-call argument processing; the substeps it
+    launches must be the ones the normal call runs, bit for bit, return value included."""
+    td = taichi_runtime
+    from taichi_dem import kernels as K
+    from taichi_dem import simulation as S
+    from taichi_dem.launch import Launcher
+
+    def bed():
+        law = td.LinearSpringDashpot(k_n=1e5, restitution=0.5, friction=0.5, rolling_friction=0.05)
+        x, r = td.fill_region(0.0, 0.0, 0.5, 0.4, 0.01, radius_max=0.014, method="random", seed=2)
+        sim = td.Simulation(law=law, gravity=(0.0, -9.81), domain=((-0.05, -0.05), (0.55, 0.6)))
+        sim.add_segment((0.0, 0.0), (0.5, 0.0))
+        box = sim.add_body(vertices=[[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]],
+                           segments=[[0, 1], [1, 2], [2, 3], [3, 0]])
+        sim.add_discs(x=x, radius=r, density=2000.0)
+        return sim, box
+
+    fast, box_f = bed()
+    plain, box_p = bed()
+    assert S._launchers()[0].fast
+    plain_launch = (Launcher(K.substep), Launcher(K.substep4))
+    for lch in plain_launch:
+        lch._fast = False
+    for k in range(40):
+        pose = (0.25, 0.45 - 0.0003 * k, 0.002 * k, 0.0, -0.4, 3.0)
+        box_f.set_pose(*pose)
+        box_p.set_pose(*pose)
+        fast.step(3)
+        saved, S._LAUNCHERS = S._LAUNCHERS, plain_launch
+        try:
+            plain.step(3)
+        finally:
+            S._LAUNCHERS = saved
+    assert np.array_equal(fast.positions(), plain.positions())
+    assert np.array_equal(fast.spins(), plain.spins())
+    assert np.array_equal(box_f.force(), box_p.force())
