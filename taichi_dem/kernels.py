@@ -53,6 +53,16 @@ def _segment_near(geo: ti.template(), g, x, y, rc):
 
 
 @ti.func
+def _wall_row(nbr: ti.template(), wnbr: ti.template(), i, maxn):
+    """Disc i's wall-table row (-1: no segment near) and the number of segments listed in it."""
+    ws = nbr[i, maxn + 1]
+    ns = 0
+    if ws >= 0:
+        ns = wnbr[ws, 0]
+    return ws, ns
+
+
+@ti.func
 def _body_boxes(geo: ti.template()):
     """Serial: every body's bounding box of its segments (world, m) into its geo slots."""
     ob = _i(geo, L.OB)
@@ -537,10 +547,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                             hist[i, hw * k] = 0.0
                             if ti.static(rolling):
                                 hist[i, hw * k + 1] = 0.0
-                ws = nbr[i, maxn + 1]                # this disc's wall-table row, -1 if none
-                ns = 0
-                if ws >= 0:
-                    ns = wnbr[ws, 0]
+                ws, ns = _wall_row(nbr, wnbr, i, maxn)
                 for k in range(ns):
                     s = wnbr[ws, 1 + k]
                     g = os_ + L.SEG_W * s
@@ -706,10 +713,7 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
                 delta = rs - ti.sqrt(d2)
                 xi = hist[i, hw * k]           # the lower id's slot always holds the spring
                 el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)   # J
-        ws = nbr[i, maxn + 1]
-        ns = 0
-        if ws >= 0:
-            ns = wnbr[ws, 0]
+        ws, ns = _wall_row(nbr, wnbr, i, maxn)
         for k in range(ns):
             s = wnbr[ws, 1 + k]
             g = os_ + L.SEG_W * s
