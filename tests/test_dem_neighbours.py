@@ -121,8 +121,10 @@ def test_neighbour_rows_grow_mid_run_without_changing_the_trajectory(taichi_runt
     assert np.array_equal(grown.positions(), wide.positions())
     assert np.array_equal(grown.spins(), wide.spins())
     grown.save(tmp_path / "grown.sim")
-    again = td.Simulation.load(tmp_path / "grown.sim")
-    assert again._maxn == grown._maxn and again.neighbour_row_growths == grown.neighbour_row_growths
+    again = td.Simulation.load(tmp_path / "grown.sim")     # rows cut to the slots in use
+    in_use = np.bincount(grown.neighbour_pairs().ravel(), minlength=grown.n_discs).max()
+    assert again._maxn == max(L.NBR_AUTO_START, in_use) <= grown._maxn
+    assert again.neighbour_row_growths == grown.neighbour_row_growths
     grown.step(200)
     again.step(200)
     assert np.array_equal(grown.positions(), again.positions())
@@ -173,3 +175,38 @@ def test_a_save_continues_under_other_blocks(taichi_runtime, tmp_path, monkeypat
     sim.step(150)
     other.step(150)
     assert np.abs(sim.positions() - other.positions()).max() < 1e-10
+
+
+def test_a_load_cuts_rows_wider_than_their_discs_use(taichi_runtime, tmp_path):
+    """A save whose rows are wider than its discs need (a bed cached before rows were sized to use)
+    loads with rows of max(NBR_AUTO_START, slots in use), the wall slot moved to the new row end,
+    and continues bit for bit."""
+    import json
+
+    td = taichi_runtime
+    from taichi_dem import layout as L
+
+    sim = _stirred_bed(td)
+    sim.step(50)
+    sim.save(tmp_path / "narrow.sim")
+    with np.load(tmp_path / "narrow.sim") as z:
+        data = {k: z[k] for k in z.files}
+    meta = json.loads(str(data["meta"]))
+    maxn, wide = meta["maxn"], meta["maxn"] + 5
+    hw = data["hist"].shape[1] // maxn
+    nbr = np.zeros((data["nbr"].shape[0], wide + 2), np.int32)
+    nbr[:, :maxn + 1] = data["nbr"][:, :maxn + 1]
+    nbr[:, wide + 1] = data["nbr"][:, maxn + 1]
+    hist = np.zeros((data["hist"].shape[0], hw * wide))
+    hist[:, :hw * maxn] = data["hist"]
+    assert (nbr[:, wide + 1] >= 0).any()                   # some discs have wall-table rows
+    meta["maxn"] = wide
+    data.update(nbr=nbr, hist=hist, meta=np.array(json.dumps(meta)))
+    np.savez(tmp_path / "wide.npz", **data)
+    again = td.Simulation.load(tmp_path / "wide.npz")
+    in_use = int(data["nbr"][:, 0].max())
+    assert again._maxn == max(L.NBR_AUTO_START, in_use) < wide
+    sim.step(100)
+    again.step(100)
+    assert np.array_equal(sim.positions(), again.positions())
+    assert np.array_equal(sim.walls[0].force(), again.walls[0].force())
