@@ -17,11 +17,15 @@ import numpy as np
 
 
 class Launcher:
-    """``Launcher(kernel)(*args)`` == ``kernel(*args)`` (same arguments, same return value)."""
+    """``Launcher(kernel)(*args)`` == ``kernel(*args)`` (same arguments, same return value).
+
+    The compiled instance is keyed by the template arguments only, so each array argument must keep
+    its dtype and number of dimensions from call to call (as the engine's arrays do).  Positional
+    arguments only; integer return values only."""
 
     def __init__(self, kernel):
         self._kernel = kernel
-        self._compiled: dict = {}           # template values -> (launch object, compiled data)
+        self._compiled: dict = {}           # template values -> (kernel, compiled data, program)
         self._plan = None                   # per argument: "t" template, "a" array, "i"/"f" scalar
         self._fast = os.environ.get("TAICHI_DEM_FAST_LAUNCH", "1").strip() != "0"
         if self._fast:
