@@ -66,31 +66,39 @@ class Launcher:
         plan = self._plan
         tkey = tuple(v for v, p in zip(args, plan) if p == "t")
         entry = self._compiled.get(tkey)
-        if entry is None:
-            prim = self._prim
-            key = prim.ensure_compiled(*args)             # compiles (or loads from the cache) once
-            t_kernel = prim.compiled_kernels[key]
-            prog = self._impl.get_runtime().prog
-            entry = (t_kernel, prog.compile_kernel(prog.config(), prog.get_device_caps(), t_kernel), prog)
-            self._compiled[tkey] = entry
-        t_kernel, data, prog = entry
-        ctx = t_kernel.make_launch_context()
-        k = 0
-        for v, p in zip(args, plan):
-            if p == "t":
-                continue
-            if p == "a":
-                if isinstance(v, np.ndarray):              # a host array
-                    if not v.flags.c_contiguous:
-                        return self._kernel(*args)
-                    ctx.set_arg_external_array_with_shape((k,), int(v.ctypes.data), v.nbytes, v.shape, 0)
+        try:
+            if entry is None:
+                prim = self._prim
+                key = prim.ensure_compiled(*args)         # compiles (or loads from the cache) once
+                t_kernel = prim.compiled_kernels[key]
+                prog = self._impl.get_runtime().prog
+                entry = (t_kernel, prog.compile_kernel(prog.config(), prog.get_device_caps(), t_kernel),
+                         prog)
+                self._compiled[tkey] = entry
+            t_kernel, data, prog = entry
+            ctx = t_kernel.make_launch_context()
+            k = 0
+            for v, p in zip(args, plan):
+                if p == "t":
+                    continue
+                if p == "a":
+                    if isinstance(v, np.ndarray):          # a host array
+                        if not v.flags.c_contiguous:
+                            return self._kernel(*args)
+                        ctx.set_arg_external_array_with_shape((k,), int(v.ctypes.data), v.nbytes,
+                                                              v.shape, 0)
+                    else:
+                        ctx.set_arg_ndarray((k,), v.arr)
+                elif p == "i":
+                    ctx.set_arg_int((k,), int(v))
                 else:
-                    ctx.set_arg_ndarray((k,), v.arr)
-            elif p == "i":
-                ctx.set_arg_int((k,), int(v))
-            else:
-                ctx.set_arg_float((k,), float(v))
-            k += 1
+                    ctx.set_arg_float((k,), float(v))
+                k += 1
+        except (AttributeError, TypeError, KeyError):
+            # Taichi's launch objects are not what this was written against: nothing has run yet,
+            # so the normal call is taken from here on
+            self._fast = False
+            return self._kernel(*args)
         prog.launch_kernel(data, ctx)
         if self._has_ret:
             self._impl.get_runtime().sync()

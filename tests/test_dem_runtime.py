@@ -101,3 +101,22 @@ def test_the_lean_launch_path_steps_exactly_as_the_normal_call(taichi_runtime):
     assert np.array_equal(fast.positions(), plain.positions())
     assert np.array_equal(fast.spins(), plain.spins())
     assert np.array_equal(box_f.force(), box_p.force())
+
+
+def test_the_lean_launch_falls_back_when_taichi_differs(taichi_runtime):
+    """If Taichi's launch objects are not the expected ones, the launcher takes the normal call
+    (same result) instead of failing."""
+    from taichi_dem import kernels as K
+    from taichi_dem.launch import Launcher
+
+    import taichi as ti
+
+    a = ti.ndarray(ti.i32, (5,))
+    a.fill(0)
+    lch = Launcher(K.touch)
+    assert lch.fast
+    lch._prim = object()                       # ensure_compiled etc. missing, as on another Taichi
+    lch(a)
+    assert not lch.fast
+    lch(a)
+    assert a.to_numpy().tolist() == [2] * 5
