@@ -775,14 +775,6 @@ def mirror_history(nbr: nd, hist: nd, n: ti.i32, rolling: ti.template()):
 
 
 @ti.kernel
-def copy_rows(a: nd, b: nd, n: ti.i32):
-    """b[:n] = a[:n] (same shapes)."""
-    for i in range(n):
-        for q in range(a.shape[1]):
-            b[i, q] = a[i, q]
-
-
-@ti.kernel
 def zero_velocities(state: nd, n: ti.i32):
     """v = 0, omega = 0 for every disc (kinetic-energy quench while preparing a bed)."""
     for i in range(n):

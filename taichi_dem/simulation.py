@@ -465,11 +465,11 @@ class Simulation:
         self._grid = (dom, cell, ncx, ncy)
         # capacities from packing bounds (densest packing of the smallest discs), plus margin
         cap = int(self._cellcap_user or 0)          # discs per cell: no limit unless asked for
+        self._rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
         if self._maxn_user:
             maxn = int(self._maxn_user)
         elif restore is not None:
-            maxn = _narrow_saved_rows(restore, L.hist_width(
-                self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0))
+            maxn = _narrow_saved_rows(restore, L.hist_width(self._rolling))
         else:
             # the packing bound (densest packing of the smallest discs around the largest, plus a
             # margin) caps the start; rows grow on demand (_grow_neighbour_rows)
@@ -477,12 +477,9 @@ class Simulation:
                 HEX_DENSITY * ((rmax + 2 * rmin + skin) ** 2 - rmax ** 2) / rmin ** 2)) + 3)
         maxs = self.max_segments_per_disc
         self._cap, self._maxn, self._maxs = cap, maxn, maxs
-        self._rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
         if maxn > L.NBR_CAP:
             raise ValueError(f"{maxn} neighbour slots per disc (radius ratio {rmax / rmin:.3g}) exceed the "
                              f"engine's {L.NBR_CAP}; pass max_neighbours <= {L.NBR_CAP} or a narrower radius range")
-        wi = maxn + 2
-        wh = L.hist_width(self._rolling) * maxn
         if restore is None:
             self._check_insertion_overlaps()
         m = self._mass()
@@ -503,8 +500,7 @@ class Simulation:
         self._ring = ti.ndarray(real, (nring, 4))
         self._ring.fill(0)
         self._props = ti.ndarray(real, (n, L.PROPS_W))
-        self._nbr = ti.ndarray(ti.i32, (n, wi))        # rebuilt in place (kernels.rebuild)
-        self._hist = ti.ndarray(real, (n, wh))
+        self._nbr, self._hist = self._neighbour_rows(maxn)   # rebuilt in place (kernels.rebuild)
         self._cells = ti.ndarray(ti.i32, (ncx * ncy + 2 * n,))
         self._wlist = ti.ndarray(ti.i32, (n + 1,))
         rows = restore["wnbr"].shape[0] if restore is not None else self._wall_rows_estimate()
@@ -694,16 +690,20 @@ class Simulation:
     def _grow_neighbour_rows(self, maxn: int):
         """Widen every disc's neighbour and history row to maxn slots, keeping their contents (a
         rebuild found a disc with more partners than the rows hold)."""
-        import taichi as ti
         from . import kernels as K
 
-        hw = L.hist_width(self._rolling)
-        nbr = ti.ndarray(ti.i32, (self._n, maxn + 2))
-        hist = ti.ndarray(real_dtype(), (self._n, hw * maxn))
+        nbr, hist = self._neighbour_rows(maxn)
         K.widen_rows(self._nbr, self._hist, nbr, hist, self._n, self._maxn, maxn, self._rolling)
         self._nbr, self._hist, self._maxn = nbr, hist, maxn
         K.set_geo(self._geo, L.MAXN, float(maxn))
         self.neighbour_row_growths += 1
+
+    def _neighbour_rows(self, maxn: int):
+        """Unfilled neighbour rows (n x (maxn + 2) ints) and history rows (n x hist_width * maxn)."""
+        import taichi as ti
+
+        return (ti.ndarray(ti.i32, (self._n, maxn + 2)),
+                ti.ndarray(real_dtype(), (self._n, L.hist_width(self._rolling) * maxn)))
 
     def _flush_pose(self):
         """Write a pose still waiting for the next substep launch into geo with its own kernel."""
