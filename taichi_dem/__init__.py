@@ -20,9 +20,9 @@ from .params import (LinearSpringDashpot, contact_duration, damping_ratio_clippe
                      damping_ratio_unclipped, restitution_clipped)
 from .simulation import DEMError, Simulation
 from .bodies import Body, Wall, Wrench
-from .prep import fill_region, settle
+from .prep import fill_region, hex_lattice, settle
 from .output import write_vtk
 
 __all__ = ["init", "current", "thread_pinning", "LinearSpringDashpot", "Simulation", "DEMError", "Body", "Wall",
-           "Wrench", "fill_region", "settle", "write_vtk", "contact_duration",
+           "Wrench", "fill_region", "hex_lattice", "settle", "write_vtk", "contact_duration",
            "damping_ratio_clipped", "damping_ratio_unclipped", "restitution_clipped"]

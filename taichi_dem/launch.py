@@ -23,11 +23,15 @@ class Launcher:
     its dtype and number of dimensions from call to call (as the engine's arrays do).  Positional
     arguments only; integer return values only."""
 
-    def __init__(self, kernel):
+    def __init__(self, kernel, fast: bool | None = None):
+        """``fast``: take the lean path (None: unless ``TAICHI_DEM_FAST_LAUNCH=0``); False always
+        calls the kernel normally."""
         self._kernel = kernel
         self._compiled: dict = {}           # template values -> (kernel, compiled data, program)
         self._plan = None                   # per argument: "t" template, "a" array, "i"/"f" scalar
-        self._fast = os.environ.get("TAICHI_DEM_FAST_LAUNCH", "1").strip() != "0"
+        if fast is None:
+            fast = os.environ.get("TAICHI_DEM_FAST_LAUNCH", "1").strip() != "0"
+        self._fast = bool(fast)
         if self._fast:
             try:
                 from taichi.lang import impl

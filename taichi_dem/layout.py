@@ -22,6 +22,7 @@ SEG_W = 8       # ax, ay, bx, by (world), then the same in the body frame
 
 # --- iaux (int, 1-D): flags then segments (4 ints each: body, tag, owns_end_a, owns_end_b)
 FLAG_BITS, FLAG_DISC, FLAG_OTHER, FLAG_CELL, FLAG_GO, FLAG_DONE, FLAG_NEED = 0, 1, 2, 3, 4, 5, 6
+WALL_ROWS = 7   # rows in use of the current wall table (= wlist[0]), for the substep's tag sums
 NFLAG = 8
 SEGI_W = 4
 

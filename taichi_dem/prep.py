@@ -6,6 +6,20 @@ import math
 import numpy as np
 
 
+def hex_lattice(xmin, ymin, xmax, ymax, pitch, margin=0.0) -> np.ndarray:
+    """Centres (N, 2) [m] of a hexagonal lattice of spacing ``pitch`` [m] in the box [xmin, xmax] x
+    [ymin, ymax], every point at least ``margin`` [m] inside it: rows pitch sqrt(3)/2 apart from
+    y = ymin + margin up, each from x = xmin + margin, odd rows shifted by pitch / 2; row by row."""
+    h = pitch * math.sqrt(3.0) / 2.0                  # row spacing of a hexagonal lattice, m
+    ys = np.arange(ymin + margin, ymax - margin + 1e-12, h)
+    pts = []
+    for k, y in enumerate(ys):
+        x0 = xmin + margin + (0.5 * pitch if k % 2 else 0.0)
+        xs = np.arange(x0, xmax - margin + 1e-12, pitch)
+        pts.append(np.c_[xs, np.full(xs.size, y)])
+    return np.vstack(pts) if pts else np.zeros((0, 2))
+
+
 def fill_region(xmin, ymin, xmax, ymax, radius, *, method="hex", jitter=0.1, gap=0.02,
                 radius_max=None, n_max=None, seed=0):
     """Centres and radii of discs filling the box [xmin, xmax] x [ymin, ymax] [m].
@@ -33,14 +47,7 @@ def fill_region(xmin, ymin, xmax, ymax, radius, *, method="hex", jitter=0.1, gap
     rng = np.random.default_rng(seed)
     if method == "hex":
         a = 2.0 * rmax * (1.0 + gap)                  # lattice spacing, m
-        h = a * math.sqrt(3.0) / 2.0                  # row spacing of a hexagonal lattice, m
-        ys = np.arange(ymin + rmax, ymax - rmax + 1e-12, h)
-        pts = []
-        for k, y in enumerate(ys):
-            x0 = xmin + rmax + (0.5 * a if k % 2 else 0.0)
-            xs = np.arange(x0, xmax - rmax + 1e-12, a)
-            pts.append(np.c_[xs, np.full(xs.size, y)])
-        x = np.vstack(pts)
+        x = hex_lattice(xmin, ymin, xmax, ymax, a, rmax)
         if jitter > 0 and gap > 0:
             amp = 0.5 * jitter * gap * rmax               # keeps neighbours apart: |dx_i|+|dx_j| < gap a/2
             x = x + rng.uniform(-amp, amp, x.shape)

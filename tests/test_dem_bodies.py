@@ -104,25 +104,43 @@ def test_in_kernel_tag_sums_match_per_contact_reduction(taichi_runtime):
     for k in range(2500):
         box.set_pose(0.25, top + 0.002 - 0.5 * sim.time, 0.4, vy=-0.5)
         sim.step(1)
-    about = (0.3, -0.2)
-    fast = sim._reduce_wrench(about)
-    slow = sim._reduce_wrench_from_contacts(about)
-    assert np.abs(fast[1:4]).max() > 1.0 and np.abs(fast[0]).max() > 1.0   # box and floor loaded
-    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-9 * np.abs(fast).max())
-    w = box.wrench(about)
+    about = np.array([0.3, -0.2])
+    c = sim.wall_contacts()                  # every stored contact: force on the segment, point
+    arm = c["point_m"] - about
+    mom = arm[:, 0] * c["force_N"][:, 1] - arm[:, 1] * c["force_N"][:, 0]
+    names = sim.tag_names
+    slow = {names[t]: (c["force_N"][c["tag"] == t].sum(0), mom[c["tag"] == t].sum())
+            for t in range(len(names))}
+    w = box.wrench(tuple(about))
     assert w.tags == ("a", "b", "c")
-    assert w.total == pytest.approx(fast[1:4].sum(0))
+    scale = np.abs(c["force_N"]).sum()
+    for k, tag in enumerate(w.tags):
+        f, m = slow[(1, tag)]
+        np.testing.assert_allclose(w.per_tag[k, :2], f, rtol=1e-9, atol=1e-9 * scale)
+        assert w.per_tag[k, 2] == pytest.approx(m, rel=1e-9, abs=1e-9 * scale)
+    assert np.abs(w.per_tag).max() > 1.0 and np.abs(sim.walls[0].force()).max() > 1.0   # loaded
+    np.testing.assert_allclose(sim.walls[0].force(), slow[(0, "wall")][0], rtol=1e-9)
+    # and the forces are the contacts' added one after the other in disc order, bit for bit (the
+    # same every run, whatever thread computed which disc: the floor's contacts span every block)
+    fx = fy = 0.0
+    for t, (cfx, cfy) in zip(c["tag"], c["force_N"].tolist()):
+        if t == 0:
+            fx += cfx
+            fy += cfy
+    assert sim.walls[0].force().tolist() == [fx, fy]
+    # the total is tag 0 + (0 + tag 1 + tag 2), in that order, bit for bit
+    p = w.per_tag
+    assert (w.fx_N, w.fy_N, w.moment_Nm) == tuple(p[0, q] + (0.0 + p[1, q] + p[2, q]) for q in range(3))
 
 
-def test_wall_table_grows_without_changing_the_trajectory(taichi_runtime, monkeypatch):
+def test_wall_table_grows_without_changing_the_trajectory(taichi_runtime):
     # Discs near segments keep their segment history in a separate table that starts small and
     # grows when a body sweeps into the bed: a run that has to grow it many times follows the same
     # trajectory, bit for bit, as one whose table was large from the start.
     td = taichi_runtime
 
     def run(rows):
-        monkeypatch.setattr(td.Simulation, "_wall_rows_estimate", lambda self: rows)
-        sim = td.Simulation(law=_law(td), thickness_m=0.1, domain=((-1, -1), (2, 2)))
+        sim = td.Simulation(law=_law(td), thickness_m=0.1, domain=((-1, -1), (2, 2)), wall_rows=rows)
         x, r = td.fill_region(0.0, 0.02, 0.6, 0.3, 0.012, seed=5)
         sim.add_discs(x=x, radius=r, density=2000.0)
         sim.add_segment((-0.1, 0.0), (0.8, 0.0))
@@ -135,7 +153,8 @@ def test_wall_table_grows_without_changing_the_trajectory(taichi_runtime, monkey
 
     small, box_s = run(1)
     large, box_l = run(100_000)
-    assert small._wnbr[0].shape[0] > 40          # it had to grow past the discs on the floor
+    assert small.wall_table_rows > 40 and small.wall_table_growths >= 1   # grew past the floor's discs
+    assert large.wall_table_growths == 0
     assert abs(box_s.force()[1]) > 1.0             # the box is in the bed
     np.testing.assert_array_equal(small.positions(), large.positions())
     np.testing.assert_array_equal(box_s.force(), box_l.force())
@@ -161,7 +180,7 @@ def test_a_moving_body_relists_only_the_wall_table_and_misses_no_contact(taichi_
             t = sim.time
             box.set_pose(-0.09 + 1.5 * t, 0.12, 3.0 * t, vx=1.5, vy=0.0, omega=3.0)
             if full_every_step and k:
-                sim._rebuild()
+                sim.rebuild()
             sim.step(1)
             fmax = max(fmax, abs(box.force()[0]))
         return sim, box, fmax

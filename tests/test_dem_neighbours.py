@@ -111,19 +111,19 @@ def test_neighbour_rows_grow_mid_run_without_changing_the_trajectory(taichi_runt
     grown = _pile_on_a_big_disc(td)
     wide = _pile_on_a_big_disc(td, max_neighbours=40)
     grown.step(10)
-    assert grown._maxn == L.NBR_AUTO_START and grown.neighbour_row_growths == 0
+    assert grown.neighbour_slots == L.NBR_AUTO_START and grown.neighbour_row_growths == 0
     n_steps = int(round(0.5 / grown.dt))
     grown.step(n_steps)
     wide.step(10 + n_steps)
     partners = np.bincount(grown.neighbour_pairs().ravel(), minlength=grown.n_discs)
     assert partners[0] > L.NBR_AUTO_START                  # the pile formed on the big disc
-    assert grown.neighbour_row_growths >= 1 and grown._maxn >= partners[0]
+    assert grown.neighbour_row_growths >= 1 and grown.neighbour_slots >= partners[0]
     assert np.array_equal(grown.positions(), wide.positions())
     assert np.array_equal(grown.spins(), wide.spins())
     grown.save(tmp_path / "grown.sim")
     again = td.Simulation.load(tmp_path / "grown.sim")     # rows cut to the slots in use
     in_use = np.bincount(grown.neighbour_pairs().ravel(), minlength=grown.n_discs).max()
-    assert again._maxn == max(L.NBR_AUTO_START, in_use) <= grown._maxn
+    assert again.neighbour_slots == max(L.NBR_AUTO_START, in_use) <= grown.neighbour_slots
     assert again.neighbour_row_growths == grown.neighbour_row_growths
     grown.step(200)
     again.step(200)
@@ -149,29 +149,25 @@ def test_pairs_computed_once_match_pairs_computed_by_both_discs(taichi_runtime):
     torque r_j f_t - m_r); with blocks of one disc every pair is computed by both discs.  The two
     must give the same motion up to the order of the force sums."""
     td = taichi_runtime
-    once = _stirred_bed(td)
-    once._pair_block_user = 64                 # many blocks: pairs inside and across them
-    twice = _stirred_bed(td)
-    twice._pair_block_user = 1
+    once = _stirred_bed(td, pair_block=64)     # many blocks: pairs inside and across them
+    twice = _stirred_bed(td, pair_block=1)
     once.step(300)
     twice.step(300)
-    assert once._blk == 64 and twice._blk == 1 and once.n_discs > 5 * 64
+    assert once.pair_block_size == 64 and twice.pair_block_size == 1 and once.n_discs > 5 * 64
     assert np.abs(once.positions() - twice.positions()).max() < 1e-10
     assert np.abs(once.spins() - twice.spins()).max() < 1e-6 * np.abs(twice.spins()).max()
 
 
-def test_a_save_continues_under_other_blocks(taichi_runtime, tmp_path, monkeypatch):
+def test_a_save_continues_under_other_blocks(taichi_runtime, tmp_path):
     """A pair computed once keeps its spring only in the lower id's slot; a load copies it into
     the higher id's, so a run saved with one block size continues under another (here blocks of
     one disc, where every slot is read) as it would have gone on."""
     td = taichi_runtime
-    sim = _stirred_bed(td)
-    sim._pair_block_user = 64
+    sim = _stirred_bed(td, pair_block=64)
     sim.step(150)
     sim.save(tmp_path / "b64.sim")
-    monkeypatch.setattr(td.Simulation, "_pair_block_user", 1, raising=False)
-    other = td.Simulation.load(tmp_path / "b64.sim")
-    assert other._blk == 1
+    other = td.Simulation.load(tmp_path / "b64.sim", pair_block=1)
+    assert other.pair_block_size == 1
     sim.step(150)
     other.step(150)
     assert np.abs(sim.positions() - other.positions()).max() < 1e-10
@@ -205,7 +201,7 @@ def test_a_load_cuts_rows_wider_than_their_discs_use(taichi_runtime, tmp_path):
     np.savez(tmp_path / "wide.npz", **data)
     again = td.Simulation.load(tmp_path / "wide.npz")
     in_use = int(data["nbr"][:, 0].max())
-    assert again._maxn == max(L.NBR_AUTO_START, in_use) < wide
+    assert again.neighbour_slots == max(L.NBR_AUTO_START, in_use) < wide
     sim.step(100)
     again.step(100)
     assert np.array_equal(sim.positions(), again.positions())

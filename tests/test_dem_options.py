@@ -64,10 +64,11 @@ def test_vtk_output_has_the_disc_fields(taichi_runtime, tmp_path):
     f = td.write_vtk(sim, tmp_path / "frame_0001")
     text = open(f, "rb").read()
     assert f.endswith(".vtu") and f"NumberOfPoints=\"{sim.n_discs}\"".encode() in text
-    for name in (b"radius_m", b"vx_m_s", b"vy_m_s", b"omega_rad_s", b"contact_force_N"):
+    for name in td.output.VTK_FIELDS:
+        name = name.encode()
         assert name in text
     assert sim.contact_force_magnitudes().max() > 0
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
 def test_background_damping_decays_free_motion_and_counts_as_dissipated(taichi_runtime):

@@ -64,43 +64,58 @@ def test_no_binding_with_fewer_workers_than_cores_or_when_turned_off():
     assert len(_child_pinning(env_extra={"TAICHI_DEM_PIN_THREADS": "1"})) == len(os.sched_getaffinity(0))
 
 
-def test_the_lean_launch_path_steps_exactly_as_the_normal_call(taichi_runtime):
+STEP_CHILD = textwrap.dedent("""
+    import sys
+    import numpy as np
+    import taichi_dem as td
+    td.init("cpu", "f64")
+    law = td.LinearSpringDashpot(k_n=1e5, restitution=0.5, friction=0.5, rolling_friction=0.05)
+    x, r = td.fill_region(0.0, 0.0, 0.5, 0.4, 0.01, radius_max=0.014, method="random", seed=2)
+    sim = td.Simulation(law=law, gravity=(0.0, -9.81), domain=((-0.05, -0.05), (0.55, 0.6)))
+    sim.add_segment((0.0, 0.0), (0.5, 0.0))
+    box = sim.add_body(vertices=[[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]],
+                       segments=[[0, 1], [1, 2], [2, 3], [3, 0]])
+    sim.add_discs(x=x, radius=r, density=2000.0)
+    for k in range(40):
+        box.set_pose(0.25, 0.45 - 0.0003 * k, 0.002 * k, 0.0, -0.4, 3.0)
+        sim.step(3)
+    np.savez(sys.argv[1], x=sim.positions(), w=sim.spins(), f=box.force(), fw=sim.walls[0].force())
+""")
+
+
+def test_the_lean_launch_path_steps_exactly_as_the_normal_call(tmp_path):
     """taichi_dem.launch.Launcher skips Taichi's per-call argument processing; the substeps it
-    launches must be the ones the normal call runs, bit for bit, return value included."""
-    td = taichi_runtime
+    launches must be the ones the normal call (TAICHI_DEM_FAST_LAUNCH=0) runs, bit for bit, the
+    body's and the wall's wrench included (their sums have a fixed order)."""
+    out = {}
+    for fast in ("1", "0"):
+        env = dict(os.environ, TAICHI_DEM_FAST_LAUNCH=fast)
+        path = tmp_path / f"fast{fast}.npz"
+        res = subprocess.run([sys.executable, "-c", STEP_CHILD, str(path)], capture_output=True,
+                             text=True, env=env, timeout=600)
+        assert res.returncode == 0, res.stderr
+        with np.load(path) as z:
+            out[fast] = {k: z[k] for k in z.files}
+    assert np.abs(out["1"]["f"]).max() > 0.1                  # the box is in the bed, N
+    for k in ("x", "w", "f", "fw"):
+        assert np.array_equal(out["1"][k], out["0"][k]), k
+
+
+def test_the_lean_launch_calls_the_kernel_as_the_normal_call_does(taichi_runtime):
+    """Launcher(kernel) and Launcher(kernel, fast=False) give the kernel's result."""
     from taichi_dem import kernels as K
-    from taichi_dem import simulation as S
     from taichi_dem.launch import Launcher
 
-    def bed():
-        law = td.LinearSpringDashpot(k_n=1e5, restitution=0.5, friction=0.5, rolling_friction=0.05)
-        x, r = td.fill_region(0.0, 0.0, 0.5, 0.4, 0.01, radius_max=0.014, method="random", seed=2)
-        sim = td.Simulation(law=law, gravity=(0.0, -9.81), domain=((-0.05, -0.05), (0.55, 0.6)))
-        sim.add_segment((0.0, 0.0), (0.5, 0.0))
-        box = sim.add_body(vertices=[[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]],
-                           segments=[[0, 1], [1, 2], [2, 3], [3, 0]])
-        sim.add_discs(x=x, radius=r, density=2000.0)
-        return sim, box
+    import taichi as ti
 
-    fast, box_f = bed()
-    plain, box_p = bed()
-    assert S._launchers()[0].fast
-    plain_launch = (Launcher(K.substep), Launcher(K.substep4))
-    for lch in plain_launch:
-        lch._fast = False
-    for k in range(40):
-        pose = (0.25, 0.45 - 0.0003 * k, 0.002 * k, 0.0, -0.4, 3.0)
-        box_f.set_pose(*pose)
-        box_p.set_pose(*pose)
-        fast.step(3)
-        saved, S._LAUNCHERS = S._LAUNCHERS, plain_launch
-        try:
-            plain.step(3)
-        finally:
-            S._LAUNCHERS = saved
-    assert np.array_equal(fast.positions(), plain.positions())
-    assert np.array_equal(fast.spins(), plain.spins())
-    assert np.array_equal(box_f.force(), box_p.force())
+    a = ti.ndarray(ti.i32, (7,))
+    a.fill(3)
+    lean, plain = Launcher(K.touch), Launcher(K.touch, fast=False)
+    assert lean.fast and not plain.fast
+    lean(a)
+    plain(a)
+    lean(a)
+    assert a.to_numpy().tolist() == [6] * 7
 
 
 def test_the_lean_launch_falls_back_when_taichi_differs(taichi_runtime):
@@ -111,11 +126,22 @@ def test_the_lean_launch_falls_back_when_taichi_differs(taichi_runtime):
 
     import taichi as ti
 
+    class OtherTaichiKernel:
+        """A kernel whose compiled-instance objects lack what Launcher uses (another Taichi):
+        the argument description is there, ensure_compiled etc. are not."""
+
+        def __init__(self, kernel):
+            self.kernel = kernel
+            self._primal = type("Primal", (), dict(arguments=kernel._primal.arguments,
+                                                   return_type=kernel._primal.return_type))()
+
+        def __call__(self, *args):
+            return self.kernel(*args)
+
     a = ti.ndarray(ti.i32, (5,))
     a.fill(0)
-    lch = Launcher(K.touch)
+    lch = Launcher(OtherTaichiKernel(K.touch))
     assert lch.fast
-    lch._prim = object()                       # ensure_compiled etc. missing, as on another Taichi
     lch(a)
     assert not lch.fast
     lch(a)

@@ -1,0 +1,56 @@
+"""Diagnostic reductions over the state: the energy ledger (kinetic, gravity potential, elastic in
+the contact springs, dissipated), for checks and the coupled run's bed-energy columns."""
+import taichi as ti
+
+from . import layout as L
+from .kfuncs import _closest_on_segment, _i, _wall_row
+
+nd = ti.types.ndarray()
+
+
+@ti.kernel
+def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: nd, out: nd,
+             n: ti.i32, rolling: ti.template()):
+    """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J."""
+    hw = ti.static(L.hist_width(rolling))
+    maxn = _i(geo, L.MAXN)
+    os_ = _i(geo, L.OS)
+    gx = geo[L.GX]
+    gy = geo[L.GY]
+    for q in range(4):
+        out[q] = 0.0
+    for i in range(n):
+        m = state[i, L.SM]
+        ri = state[i, L.SR]
+        v2 = state[i, L.SVX] ** 2 + state[i, L.SVY] ** 2
+        w = state[i, L.SW]
+        ek = 0.5 * m * v2 + 0.5 * (0.5 * m * ri * ri) * w * w        # I = m r^2 / 2
+        ep = -m * (gx * state[i, L.SX] + gy * state[i, L.SY])
+        el = 0.0
+        for k in range(nbr[i, 0]):
+            j = nbr[i, 1 + k]
+            dx = state[j, L.SX] - state[i, L.SX]
+            dy = state[j, L.SY] - state[i, L.SY]
+            rs = ri + state[j, L.SR]
+            d2 = dx * dx + dy * dy
+            if j > i and d2 < rs * rs:
+                delta = rs - ti.sqrt(d2)
+                xi = hist[i, hw * k]           # the lower id's slot always holds the spring
+                el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)   # J
+        ws, ns = _wall_row(nbr, wnbr, i, maxn)
+        for k in range(ns):
+            s = wnbr[ws, 1 + k]
+            g = os_ + L.SEG_W * s
+            cx, cy, u = _closest_on_segment(state[i, L.SX], state[i, L.SY], geo[g], geo[g + 1],
+                                            geo[g + 2], geo[g + 3])
+            d2 = (cx - state[i, L.SX]) ** 2 + (cy - state[i, L.SY]) ** 2
+            fx = whist[ws, L.HS_W * k + 2]
+            fy = whist[ws, L.HS_W * k + 3]
+            if d2 < ri * ri and (fx != 0.0 or fy != 0.0):
+                delta = ri - ti.sqrt(d2)
+                xi = whist[ws, L.HS_W * k]
+                el += 0.5 * (geo[L.WALL + L.K_N] * delta * delta + geo[L.WALL + L.K_T] * xi * xi)
+        out[0] += ek
+        out[1] += ep
+        out[2] += el
+        out[3] += eacc[i]
