@@ -68,7 +68,7 @@ integration:
   rtol: 1.0e-10
   atol: 1.0e-12
   closure_tol_m: 1.0e-11
-  linear_solver: splu
+  linear_solver: block          # block elimination on the fixed pattern (`dense`: numpy LU, a cross-check; `splu`: old name of `block`)
 load:
   model: none                   # paper mode: the Table 1 rigging spin (10 rad) would drive the teeth through the
                                 # bank, so no soil load by default. With the physical mode use `--load mckyes`:

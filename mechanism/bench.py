@@ -1,4 +1,5 @@
-"""`python -m mechanism.bench`: microseconds per Stepper.step (the call made on every DEM substep).
+"""`python -m mechanism.bench`: microseconds per Stepper.step (the solve the coupled loop makes on every
+DEM substep, there through Stepper.advance, which skips the row).
 
 Times N steps in each mode after a warm-up and prints the median of R repeats, as wall time and as
 this process's CPU time (the latter is less disturbed by other jobs on a shared machine). Machines are shared:
@@ -10,7 +11,7 @@ import argparse
 import statistics
 import time
 
-from .loads import Wrench
+from .rigid import Wrench
 from .model import load_model, replace_cfg
 from .stepper import Stepper
 

@@ -35,6 +35,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .kinematics import accelerations
+from .rigid import rotate
 
 # unknown indices
 F34X, F34Y, F54X, F54Y, F65X, F65Y, F16X, F16Y, Q5 = range(9)   # Q5 = tau5 or alpha5
@@ -42,9 +43,16 @@ R4DD, R6DD = 9, 10
 
 
 class NewtonEulerSystem:
-    """Sparse pattern built once for a given mode; `solve` refills the values and solves."""
+    """Sparse pattern built once for a given mode; `solve` refills the values and solves.
 
-    def __init__(self, model, theta5_free: bool, motors: bool, solver: str = "splu"):
+    `solver`: "block" (block elimination on the fixed pattern, :meth:`_eliminate`) or "dense"
+    (numpy's dense LU of the same matrix)."""
+
+    SOLVERS = ("block", "dense")
+
+    def __init__(self, model, theta5_free: bool, motors: bool, solver: str = "block"):
+        if solver not in self.SOLVERS:
+            raise ValueError(f"linear solver must be one of {self.SOLVERS} (got {solver!r})")
         self.model = model
         self.free = theta5_free
         self.motors = motors
@@ -74,38 +82,26 @@ class NewtonEulerSystem:
         self.A.sort_indices()
         assert self.A.nnz == len(self.pattern), "duplicate entries in the Newton-Euler pattern"
         self._vals = np.zeros(len(self.pattern))
-        # SuperLU refactorisation on the fixed pattern: scipy's splu re-validates and re-casts the
-        # index arrays on every call (~20 us); the same factorisation routine is called directly
-        # with index arrays cast once. Falls back to splu if this scipy lacks the private entry point.
-        self._indices = self.A.indices.astype(np.intc)
-        self._indptr = self.A.indptr.astype(np.intc)
-        self._lu_opts = dict(DiagPivotThresh=1.0, ColPerm="NATURAL", PanelSize=10, Relax=1,
-                             SymmetricMode=True)
         self.b = np.zeros(n)
         self.n_fixed = len(fixed)
         self._filled = True                    # A and b hold the last assembled values
-        try:
-            from scipy.sparse.linalg._dsolve import _superlu
-            self._gstrf = _superlu.gstrf
-            self._factor()                     # probe once
-        except Exception:                      # pragma: no cover - depends on scipy internals
-            self._gstrf = None
 
     # ------------------------------------------------------------------
     def assemble(self, q, known, wrench, motor_forces=(0.0, 0.0)):
-        """Fill A and b. q: dict-free tuple of positions/rates; known: (r4dd, r6dd, alpha5) used where
-        not unknown. Returns the inertial helper so `solve` can recover accelerations."""
+        """Fill A and b (kept as floats for the block elimination; A and b are written on demand).
+        q: tuple of positions/rates (`FrontEndState.q`); known: (r4dd, r6dd, alpha5) used where not
+        unknown. Returns (zbase, zmap, alpha4_0, alpha6_0), from which `solve` recovers the
+        accelerations."""
         m = self.model
         r3, r5 = m.sheave_radius_m, m.r5_m
-        g = m.g
+        g = m.gravity_m_s2
         r4, r6, r4d, r6d, th4, th5, th6, om4, om5, om6 = q
         lam4, lam6 = m.cfg.ropes.hoist_mass_per_m_kg_m, m.cfg.ropes.drag_mass_per_m_kg_m
         m4, m6 = lam4 * r4, lam6 * r6
         bk = m.cfg.bucket
         m5, I5 = bk.mass_kg, bk.inertia_kg_m2
         c4, s4, c5, s5, c6, s6 = math.cos(th4), math.sin(th4), math.cos(th5), math.sin(th5), math.cos(th6), math.sin(th6)
-        u, w = bk.com_local_m
-        rhox, rhoy = u * c5 - w * s5, u * s5 + w * c5          # COM - D, world (m)
+        rhox, rhoy = rotate(*bk.com_local_m, c5, s5)            # COM - D, world (m)
         hx, hy = r5 * c5 - rhox, r5 * s5 - rhoy                 # H - COM (m)
         fx, fy = m.fairlead_m
         dx, dy = fx + r6 * c6, fy + r6 * s6                     # drag hitch D
@@ -192,12 +188,9 @@ class NewtonEulerSystem:
             b += [float(motor_forces[0]), float(motor_forces[1])]
         for i in range(self.n):
             b[i] -= g0[i]
-        # kept as floats for the block elimination; A and b (numpy) are filled on demand
         self._last = (fixed_vals, zcols_vals, b, (c4, s4, c6, s6))
         self._filled = False
-        ctx = dict(zbase=zbase, zmap=zmap, al4_0=al4_0, al6_0=al6_0, q=q,
-                   D=(dx, dy), P5=(px, py), m4=m4, m6=m6, ML=ML)
-        return ctx
+        return zbase, zmap, al4_0, al6_0
 
     def _fill(self):
         """Write the last assembled values into the CSC matrix ``A`` and the vector ``b``."""
@@ -263,32 +256,22 @@ class NewtonEulerSystem:
             x[Q5] = c5 - row5(f)
         return np.array(x)
 
-    def _factor(self):
-        """LU factors of the current values of A (SuperLU, natural column order)."""
-        self._fill()
-        if self._gstrf is None:
-            return spla.splu(self.A, permc_spec="NATURAL")
-        return self._gstrf(self.n, self.A.nnz, self.A.data, self._indices, self._indptr,
-                           csc_construct_func=sp.csc_array, ilu=False, options=self._lu_opts)
-
     def solve(self, q, known, wrench, motor_forces=(0.0, 0.0)):
-        """Assemble and solve; returns (x, accelerations dict, ctx)."""
-        ctx = self.assemble(q, known, wrench, motor_forces)
+        """Assemble and solve; returns (x, accelerations dict)."""
+        zbase, zmap, al4, al6 = self.assemble(q, known, wrench, motor_forces)
         if self.solver == "dense":
-            self._fill()
-            x = np.linalg.solve(self.A.toarray(), self.b)
-        else:                      # the sparse path: block elimination on the known pattern
+            x = self.dense_solve()
+        else:                      # "block": elimination on the known pattern
             x = self._eliminate()
-        z = list(ctx["zbase"])
-        al4, al6 = ctx["al4_0"], ctx["al6_0"]
+        z = list(zbase)
         zi = (Q5, R4DD, R6DD)
-        for k, d4, d6 in ctx["zmap"]:
+        for k, d4, d6 in zmap:
             v = float(x[zi[k]])
             z[k] = v
             al4 += d4 * v
             al6 += d6 * v
         acc = {"alpha5": z[0], "r4dd": z[1], "r6dd": z[2], "alpha4": al4, "alpha6": al6}
-        return x, acc, ctx
+        return x, acc
 
     def dense_solve(self):
         """The same system solved densely (for the sparse == dense test)."""
@@ -296,8 +279,10 @@ class NewtonEulerSystem:
         return np.linalg.solve(self.A.toarray(), self.b)
 
     def superlu_solve(self):
-        """The same system solved by SuperLU on the CSC pattern (cross-check of the elimination)."""
-        return self._factor().solve(self.b)
+        """The same system solved by SuperLU on the CSC pattern, natural column order (the test's
+        cross-check of the block elimination)."""
+        self._fill()
+        return spla.splu(self.A, permc_spec="NATURAL").solve(self.b)
 
 
 def _small_solve(M, r):
@@ -351,7 +336,7 @@ def energy(model, q):
         flux = lambda4 r4' (v_T^2/2 + g y_T) + lambda6 r6' (r6'^2/2 + g y_F),  v_T = r4' - r3 omega4.
     Balance (open system): P_hoist + P_drag + P_hold + P_load = d(KE + PE)/dt - flux."""
     r4, r6, r4d, r6d, th4, th5, th6, om4, om5, om6 = q
-    r3, r5, g = model.sheave_radius_m, model.r5_m, model.g
+    r3, r5, g = model.sheave_radius_m, model.r5_m, model.gravity_m_s2
     lam4, lam6 = model.cfg.ropes.hoist_mass_per_m_kg_m, model.cfg.ropes.drag_mass_per_m_kg_m
     bx, by = model.boom_point_m
     fx, fy = model.fairlead_m
@@ -363,8 +348,7 @@ def energy(model, q):
     ke6 = 0.5 * lam6 * (r6 * r6d * r6d + om6 * om6 * r6 ** 3 / 3)
     pe6 = lam6 * r6 * g * (fy + 0.5 * r6 * s6)
     bk = model.cfg.bucket
-    u, w = bk.com_local_m
-    rhox, rhoy = u * c5 - w * s5, u * s5 + w * c5
+    rhox, rhoy = rotate(*bk.com_local_m, c5, s5)            # COM - D, world (m)
     vDx = r6d * c6 - r6 * om6 * s6
     vDy = r6d * s6 + r6 * om6 * c6
     vPx, vPy = vDx - om5 * rhoy, vDy + om5 * rhox

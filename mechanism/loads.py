@@ -1,6 +1,6 @@
-"""Loads on the bucket: the Wrench handed to the stepper, the McKyes fundamental earthmoving equation
-(pure function, reused by coupling for DEM comparisons), an analytic cutting-and-filling load for
-standalone runs, and a CSV time-series load.
+"""Loads on the bucket, each a `mechanism.rigid.Wrench` (the type handed to the stepper): the McKyes
+fundamental earthmoving equation (pure function, reused by coupling for DEM comparisons), an analytic
+cutting-and-filling load for standalone runs, and a CSV time-series load.
 """
 from __future__ import annotations
 
@@ -11,24 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-
-@dataclass(frozen=True)
-class Wrench:
-    """External load on the bucket (link 5), world frame: force (N) and the moment (N m, + CCW)
-    about the point `about_m` (m)."""
-
-    fx_N: float = 0.0
-    fy_N: float = 0.0
-    moment_Nm: float = 0.0
-    about_m: tuple[float, float] = (0.0, 0.0)
-
-    def moment_about(self, x, y):
-        """Moment (N m) of this wrench about the point (x, y): M_Q + (Q - P) x F."""
-        qx, qy = self.about_m
-        return self.moment_Nm + (qx - x) * self.fy_N - (qy - y) * self.fx_N
-
-
-ZERO_WRENCH = Wrench()
+from .rigid import Wrench
 
 
 @dataclass(frozen=True)
@@ -144,8 +127,7 @@ class AnalyticCuttingLoad:
             fy -= r.vertical_N
             if teeth_vx < 0:
                 self.payload_m3 = min(self.cap_m3, self.payload_m3 + self.width * depth * (-teeth_vx) * dt)
-        m = 0.0
-        w = -c.bank_density_kg_m3 * self.payload_m3 * self.model.g if c.payload_weight else 0.0
+        w = -c.bank_density_kg_m3 * self.payload_m3 * self.model.gravity_m_s2 if c.payload_weight else 0.0
         # move the payload weight from the COM to the teeth point as force + couple
         m = (com_xy[0] - teeth_xy[0]) * w
         return Wrench(fx, fy + w, m, about_m=(float(teeth_xy[0]), float(teeth_xy[1])))

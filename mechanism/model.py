@@ -12,14 +12,15 @@ R6 drag rope (fairlead F -> drag hitch D).  Loop: R1 + R2 + R3 + R4 - R5 - R6 = 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-GRAVITY_M_S2 = 9.81
+GRAVITY_M_S2 = 9.81   # g (m/s^2), the default of config `gravity_m_s2` (standard gravity 9.80665, rounded)
 
 
 class ConfigError(ValueError):
@@ -125,7 +126,19 @@ class IntegrationCfg(_Frozen):
     rtol: float = Field(default=1e-10, gt=0)
     atol: float = Field(default=1e-12, gt=0)
     closure_tol_m: float = Field(default=1e-11, gt=0)
-    linear_solver: Literal["splu", "dense"] = "splu"
+    # `block`: block elimination on the Newton-Euler system's fixed sparsity pattern (dynamics.py);
+    # `dense`: numpy's dense LU of the same matrix (a cross-check).  `splu`, the former name of
+    # `block` (it never ran SuperLU), is accepted as a deprecated alias.
+    linear_solver: Literal["block", "dense"] = "block"
+
+    @field_validator("linear_solver", mode="before")
+    @classmethod
+    def _splu_is_block(cls, v):
+        if v == "splu":
+            warnings.warn("integration.linear_solver: 'splu' is a deprecated alias of 'block' "
+                          "(block elimination, not SuperLU)", DeprecationWarning, stacklevel=2)
+            return "block"
+        return v
 
 
 class LoadCfg(_Frozen):
@@ -196,7 +209,8 @@ class FrontEndModel:
     bucket_angle_offset_rad: float
 
     @property
-    def g(self) -> float:
+    def gravity_m_s2(self) -> float:
+        """Gravitational acceleration g (m/s^2, acting along -y): config `gravity_m_s2`."""
         return self.cfg.gravity_m_s2
 
     def resolved_geometry(self) -> dict:
@@ -257,7 +271,7 @@ def model_from_dict(d: dict) -> FrontEndModel:
         cfg=cfg,
         fairlead_m=(fx, fy), boom_foot_m=(bx, by), boom_point_m=(px, py),
         sheave_radius_m=g.sheave_radius_m,
-        boom_weight_N=cfg.boom.mass_kg * cfg.gravity_m_s2,
+        boom_weight_N=cfg.boom.mass_kg * cfg.gravity_m_s2,             # W = m g (N)
         boom_com_m=(bx + cfrac * (px - bx), by + cfrac * (py - by)),
         pendant_point_m=(bx + pfrac * (px - bx), by + pfrac * (py - by)),
         pendant_anchor_m=tuple(cfg.boom.pendant_anchor_m),

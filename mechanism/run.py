@@ -10,16 +10,17 @@ import argparse
 import csv
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .loads import ZERO_WRENCH, AnalyticCuttingLoad, CsvLoad
+from .files import atomic_path
+from .loads import AnalyticCuttingLoad, CsvLoad
 from .model import ConfigError, load_model, replace_cfg
 from .plots import plot_all
+from .rigid import ZERO_WRENCH, rotate
 from .stepper import COLUMNS, FORCE_COLUMNS, Stepper
 
 
@@ -51,8 +52,7 @@ def simulate(model, duration_s=None, progress=False):
             ou, ow = cfg.bucket.origin_local_m
             # COM in the bucket frame = (com_local - origin_local) in the R5 frame, rotated by -offset
             co, so = math.cos(-model.bucket_angle_offset_rad), math.sin(-model.bucket_angle_offset_rad)
-            du, dw = u - ou, w - ow
-            com = pose.to_world((co * du - so * dw, so * du + co * dw))
+            com = pose.to_world(rotate(u - ou, w - ow, co, so))
             wrench = load.wrench(teeth, tv[0], com, dt, tv[1])
             payload = load.payload_m3
         elif isinstance(load, CsvLoad):
@@ -107,22 +107,17 @@ def summarize(model, cols, info) -> dict:
 
 def write_outputs(out_dir, cols, summary, plots=True):
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     names = list(cols)
-    tmp = out / "timeseries.csv.tmp"
-    with open(tmp, "w", newline="") as fh:
+    with atomic_path(out / "timeseries.csv") as tmp, open(tmp, "w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(names)
         data = np.column_stack([cols[n] for n in names])
         for r in data:
             wr.writerow([repr(float(v)) for v in r])
-    os.replace(tmp, out / "timeseries.csv")
     pngs = [str(p.name) for p in plot_all(cols, out)] if plots else []
     summary = {**summary, "plots": pngs}
-    tmp = out / "summary.json.tmp"
-    with open(tmp, "w") as fh:
+    with atomic_path(out / "summary.json") as tmp, open(tmp, "w") as fh:
         json.dump(summary, fh, indent=2)
-    os.replace(tmp, out / "summary.json")
     return summary
 
 

@@ -1,5 +1,8 @@
-"""State, bucket pose and the Stepper: one call advances the front end by dt under a bucket wrench.
+"""State and the Stepper: one call advances the front end by dt under a bucket wrench.
 
+The Stepper holds the model (never mutated) and the solver's workspace; the state is a separate,
+frozen `FrontEndState`; a step is a function of the two and the inputs: the load (`Wrench`), dt and
+the prescribed accelerations (r4'', r6'', alpha5), by default the model's (config `prescribed`).
 `row = step(state, wrench, dt)[1]` describes the state *passed in* (time t_s) under the wrench held over
 the step: positions, rates, accelerations and every joint force. The returned state is at t_s + dt.
 
@@ -21,8 +24,11 @@ from scipy.integrate import solve_ivp
 
 from . import kinematics as kin
 from .dynamics import F16X, F16Y, F34X, F34Y, F54X, F54Y, F65X, F65Y, Q5, NewtonEulerSystem, boom_statics
-from .loads import ZERO_WRENCH, Wrench
 from .motors import Setpoints, Winch
+from .rigid import ZERO_WRENCH, Pose, Wrench, rotate
+
+_cos, _sin = math.cos, math.sin
+_new_pose = tuple.__new__      # Pose from a 6-tuple without NamedTuple.__new__'s Python frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,25 +65,7 @@ class FrontEndState:
                 self.theta5_rad, self.theta6_rad, self.omega4_rad_s, self.omega5_rad_s, self.omega6_rad_s)
 
 
-@dataclass(frozen=True, slots=True)
-class BucketPose:
-    """Bucket frame (fixed to R5) in the world frame: origin (m), angle (rad), and their rates."""
-
-    x_m: float
-    y_m: float
-    angle_rad: float
-    vx_m_s: float
-    vy_m_s: float
-    omega_rad_s: float
-
-    def to_world(self, local_xy):
-        """A point given in the bucket frame, in world coordinates (m)."""
-        c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
-        return (self.x_m + c * local_xy[0] - s * local_xy[1], self.y_m + s * local_xy[0] + c * local_xy[1])
-
-    def velocity_of(self, local_xy):
-        wx, wy = self.to_world(local_xy)
-        return (self.vx_m_s - self.omega_rad_s * (wy - self.y_m), self.vy_m_s + self.omega_rad_s * (wx - self.x_m))
+BucketPose = Pose       # the former name of the bucket pose type, kept so old scripts run
 
 
 COLUMNS = [
@@ -95,8 +83,13 @@ COLUMNS = [
 FORCE_COLUMNS = [c for c in COLUMNS if c.endswith("_N") or c.endswith("_Nm")]
 
 
+
 class Stepper:
-    """Advances a FrontEndState. Built once per model; holds the sparse Newton-Euler pattern."""
+    """Advances a FrontEndState. Built once per model; holds the sparse Newton-Euler pattern.
+
+    The prescribed accelerations (r4'', r6'' in m/s^2, alpha5 in rad/s^2; each used where it is
+    not an unknown of the dynamics) are an input of :meth:`step`, :meth:`advance` and
+    :meth:`evaluate`: ``accelerations=None`` takes the model's, :attr:`prescribed_accelerations`."""
 
     def __init__(self, model):
         self.model = model
@@ -112,15 +105,11 @@ class Stepper:
             self.drag = Winch.from_cfg("drag", cfg.motors.drag)
             self.setpoints = Setpoints(cfg.motors.setpoints)
         p = cfg.prescribed
-        self.known = (p.hoist_accel_m_s2, p.drag_accel_m_s2, p.alpha5_rad_s2)
+        self.prescribed_accelerations = (p.hoist_accel_m_s2, p.drag_accel_m_s2, p.alpha5_rad_s2)
         # constants read every step, looked up once (the model is frozen)
-        self._origin_local = tuple(cfg.bucket.origin_local_m)
+        # fairlead F (m), bucket origin in the R5 frame (m), bucket angle - theta5 (rad): bucket_pose
+        self._pose_constants = (*model.fairlead_m, *cfg.bucket.origin_local_m, model.bucket_angle_offset_rad)
         self._projection = cfg.integration.method != "rk45"
-
-    def set_prescribed_accelerations(self, hoist_m_s2, drag_m_s2, alpha5_rad_s2):
-        """Replace the prescribed r4'', r6'' (m/s^2) and alpha5 (rad/s^2) from the next step on
-        (where they are not unknowns); the coupling's operating schedule calls this per output row."""
-        self.known = (float(hoist_m_s2), float(drag_m_s2), float(alpha5_rad_s2))
 
     # ------------------------------------------------------------------ state
     def state_at(self, r4, r6, th5, r4d=0.0, r6d=0.0, om5=0.0, t=0.0, th4=None, th6=None):
@@ -148,7 +137,7 @@ class Stepper:
 
         def al5(th5):
             s = self.state_at(r4, r6, th5)
-            _, acc, _ = ne.solve(s.q(), (0.0, 0.0, 0.0), ZERO_WRENCH)
+            _, acc = ne.solve(s.q(), (0.0, 0.0, 0.0), ZERO_WRENCH)
             return acc["alpha5"]
 
         # scan outward from the guess for a stable root (alpha5 going from + to - with theta5)
@@ -165,25 +154,19 @@ class Stepper:
                     return brentq(al5, a, b, xtol=1e-14)
         raise ValueError("no hanging equilibrium of theta5 found near initial.theta5_deg")
 
-    def bucket_pose(self, state: FrontEndState) -> BucketPose:
-        return BucketPose(*self.bucket_pose_tuple(state))
-
-    def bucket_pose_tuple(self, state: FrontEndState) -> tuple:
-        """:meth:`bucket_pose` as a plain tuple (x_m, y_m, angle_rad, vx_m_s, vy_m_s, omega_rad_s),
-        for the coupled loop's per-substep exchange (no object built).  Drag hitch D = F + r6 e6
-        and its velocity r6' e6 + r6 omega6 n6 (m, m/s); the bucket origin D + R(theta5) origin_local
-        moves with v_D + omega5 k x (origin - D)."""
-        m = self.model
-        th5, om5 = state.theta5_rad, state.omega5_rad_s
-        c5, s5 = math.cos(th5), math.sin(th5)
-        c6, s6 = math.cos(state.theta6_rad), math.sin(state.theta6_rad)
-        r6 = state.r6_m
-        dx, dy = m.fairlead_m[0] + r6 * c6, m.fairlead_m[1] + r6 * s6
-        vdx = state.r6_dot_m_s * c6 - r6 * state.omega6_rad_s * s6
-        vdy = state.r6_dot_m_s * s6 + r6 * state.omega6_rad_s * c6
-        u, w = self._origin_local
-        ox, oy = u * c5 - w * s5, u * s5 + w * c5
-        return (dx + ox, dy + oy, th5 + m.bucket_angle_offset_rad, vdx - om5 * oy, vdy + om5 * ox, om5)
+    def bucket_pose(self, state: FrontEndState) -> Pose:
+        """The bucket frame (fixed to R5) in the world frame.  Drag hitch D = F + r6 e6 and its
+        velocity r6' e6 + r6 omega6 n6 (m, m/s); the bucket origin D + R(theta5) origin_local moves
+        with v_D + omega5 k x (origin - D); its angle is theta5 + the bucket's angle offset."""
+        fx, fy, u, w, offset = self._pose_constants
+        th5, om5, th6 = state.theta5_rad, state.omega5_rad_s, state.theta6_rad
+        r6, r6d, om6 = state.r6_m, state.r6_dot_m_s, state.omega6_rad_s
+        c6, s6 = _cos(th6), _sin(th6)
+        dx, dy = fx + r6 * c6, fy + r6 * s6
+        vdx = r6d * c6 - r6 * om6 * s6
+        vdy = r6d * s6 + r6 * om6 * c6
+        ox, oy = rotate(u, w, _cos(th5), _sin(th5))
+        return _new_pose(Pose, (dx + ox, dy + oy, th5 + offset, vdx - om5 * oy, vdy + om5 * ox, om5))
 
     # ------------------------------------------------------------------ dynamics
     def _motor_forces(self, state):
@@ -194,24 +177,25 @@ class Stepper:
         vin_d = -state.r6_dot_m_s
         return (self.hoist.force(uh, vin_h), self.drag.force(ud, vin_d)), (uh, ud)
 
-    def solve_dynamics(self, state, wrench):
-        """Newton-Euler solve at a state: (x, acc, ctx, motor_forces, commands)."""
+    def solve_dynamics(self, state, wrench, accelerations=None):
+        """Newton-Euler solve at a state: (x, acc, motor_forces, commands)."""
+        known = self.prescribed_accelerations if accelerations is None else accelerations
         mf, cmd = self._motor_forces(state)
-        x, acc, ctx = self.ne.solve(state.q(), self.known, wrench, mf)
-        return x, acc, ctx, mf, cmd
+        x, acc = self.ne.solve(state.q(), known, wrench, mf)
+        return x, acc, mf, cmd
 
-    def evaluate(self, state, wrench=ZERO_WRENCH) -> dict:
+    def evaluate(self, state, wrench=ZERO_WRENCH, accelerations=None) -> dict:
         """Every timeseries column at `state` under `wrench` (no advance)."""
-        x, acc, ctx, mf, cmd = self.solve_dynamics(state, wrench)
-        return self._row(state, wrench, x, acc, ctx, mf, cmd)
+        x, acc, mf, cmd = self.solve_dynamics(state, wrench, accelerations)
+        return self._row(state, wrench, x, acc, mf, cmd)
 
-    def _row(self, s, wrench, x, acc, ctx, mf, cmd):
+    def _row(self, s, wrench, x, acc, mf, cmd):
         m = self.model
         x = x.tolist()
         acc = {k: float(v) for k, v in acc.items()}
         r3 = m.sheave_radius_m
-        c4, s4 = math.cos(s.theta4_rad), math.sin(s.theta4_rad)
-        c6, s6 = math.cos(s.theta6_rad), math.sin(s.theta6_rad)
+        c4, s4 = _cos(s.theta4_rad), _sin(s.theta4_rad)
+        c6, s6 = _cos(s.theta6_rad), _sin(s.theta6_rad)
         F34 = (x[F34X], x[F34Y])
         Th = -(F34[0] * c4 + F34[1] * s4)
         Td = -(x[F16X] * c6 + x[F16Y] * s6)
@@ -254,20 +238,24 @@ class Stepper:
         }
 
     # ------------------------------------------------------------------ integration
-    def step(self, state: FrontEndState, wrench: Wrench = ZERO_WRENCH, dt_s: float | None = None):
-        """Advance by dt_s (default: config integration.dt_s). Returns (new_state, row_at_old_state)."""
+    def step(self, state: FrontEndState, wrench: Wrench = ZERO_WRENCH, dt_s: float | None = None,
+             accelerations=None):
+        """Advance by dt_s (default: config integration.dt_s) under `wrench`, with the prescribed
+        accelerations (r4'', r6'', alpha5) = `accelerations` (None: the model's).
+        Returns (new_state, row_at_old_state)."""
         dt = self.model.cfg.integration.dt_s if dt_s is None else float(dt_s)
         if not dt > 0:
             raise ValueError(f"dt_s must be > 0 (got {dt_s})")
-        x, acc, ctx, mf, cmd = self.solve_dynamics(state, wrench)
-        row = self._row(state, wrench, x, acc, ctx, mf, cmd)
-        if self.model.cfg.integration.method == "rk45":
-            new = self._step_rk45(state, wrench, dt)
-        else:
+        known = self.prescribed_accelerations if accelerations is None else accelerations
+        x, acc, mf, cmd = self.solve_dynamics(state, wrench, known)
+        row = self._row(state, wrench, x, acc, mf, cmd)
+        if self._projection:
             new = self._step_projection(state, acc, dt)
+        else:
+            new = self._step_rk45(state, wrench, dt, known)
         return new, row
 
-    def advance(self, state: FrontEndState, wrench: Wrench, dt_s: float):
+    def advance(self, state: FrontEndState, wrench: Wrench, dt_s: float, accelerations=None):
         """:meth:`step` without the row: ``(new_state, hoist_power_W, drag_power_W)``, the same
         numbers as ``step``'s state and row columns bit for bit (same solve, same formulas), for the
         coupled loop, which needs only the winch powers every substep (the full row is evaluated
@@ -276,16 +264,17 @@ class Stepper:
         dt = float(dt_s)
         if not dt > 0:
             raise ValueError(f"dt_s must be > 0 (got {dt_s})")
+        known = self.prescribed_accelerations if accelerations is None else accelerations
         mf, _ = self._motor_forces(state)
-        x, acc, _ = self.ne.solve(state.q(), self.known, wrench, mf)
+        x, acc = self.ne.solve(state.q(), known, wrench, mf)
         th4, th6 = state.theta4_rad, state.theta6_rad
-        Th = -(float(x[F34X]) * math.cos(th4) + float(x[F34Y]) * math.sin(th4))
-        Td = -(float(x[F16X]) * math.cos(th6) + float(x[F16Y]) * math.sin(th6))
+        Th = -(float(x[F34X]) * _cos(th4) + float(x[F34Y]) * _sin(th4))
+        Td = -(float(x[F16X]) * _cos(th6) + float(x[F16Y]) * _sin(th6))
         vT = state.r4_dot_m_s - self.model.sheave_radius_m * state.omega4_rad_s
         if self._projection:
             new = self._step_projection(state, acc, dt)
         else:
-            new = self._step_rk45(state, wrench, dt)
+            new = self._step_rk45(state, wrench, dt, known)
         return new, -Th * vT, -Td * state.r6_dot_m_s
 
     def _step_projection(self, s, acc, dt):
@@ -318,17 +307,17 @@ class Stepper:
         om4, om6 = kin.velocities(r3, r4, r5, r6, th4, th5, th6, r4d, 0.0, r6d, om5)
         return FrontEndState(s.t_s + dt, r4, r5, r6, r4d, r6d, th4, th5, th6, om4, om5, om6, s.step + 1)
 
-    def _rhs(self, wrench):
+    def _rhs(self, wrench, known):
         m = self.model
         r3, r5 = m.sheave_radius_m, m.r5_m
         needs_ne = self.free or self.motors
-        r4dd_k, r6dd_k, al5_k = self.known
+        r4dd_k, r6dd_k, al5_k = known
 
         def f(t, y):
             r4, r6, r4d, r6d, th4, th5, th6, om4, om5, om6 = y
             if needs_ne:
                 st = FrontEndState(t, r4, r5, r6, r4d, r6d, th4, th5, th6, om4, om5, om6)
-                _, acc, _, _, _ = self.solve_dynamics(st, wrench)
+                _, acc, _, _ = self.solve_dynamics(st, wrench, known)
                 r4dd, r6dd, al5, al4, al6 = acc["r4dd"], acc["r6dd"], acc["alpha5"], acc["alpha4"], acc["alpha6"]
             else:
                 r4dd, r6dd, al5 = r4dd_k, r6dd_k, al5_k
@@ -338,9 +327,9 @@ class Stepper:
 
         return f
 
-    def _step_rk45(self, s, wrench, dt):
+    def _step_rk45(self, s, wrench, dt, known):
         ic = self.model.cfg.integration
-        sol = solve_ivp(self._rhs(wrench), (s.t_s, s.t_s + dt), list(s.q()), method="RK45",
+        sol = solve_ivp(self._rhs(wrench, known), (s.t_s, s.t_s + dt), list(s.q()), method="RK45",
                         rtol=ic.rtol, atol=ic.atol)
         if not sol.success:
             raise RuntimeError(f"RK45 failed at t = {s.t_s:.4f} s: {sol.message}")

@@ -40,10 +40,27 @@ def test_degrees_are_converted_once_and_geometry_resolves():
     ("ropes.drag_mass_per_m_kg_m", -1.0),
     ("geometry.boom_angle_deg", 95.0),
     ("integration.method", "euler"),
+    ("integration.linear_solver", "superlu"),
+    ("gravity_m_s2", -9.81),
 ])
 def test_bad_values_name_the_key(path, value):
     with pytest.raises(mech.ConfigError, match=path.replace(".", r"\.")):
         mech.model_from_dict(with_(path, value))
+
+
+def test_splu_is_a_deprecated_alias_of_the_block_elimination():
+    """`linear_solver: splu` (the old, misleading name) still loads, warns, and selects `block`."""
+    with pytest.warns(DeprecationWarning, match="'splu' is a deprecated alias of 'block'"):
+        old = mech.model_from_dict(with_("integration.linear_solver", "splu"))
+    assert old.cfg.integration.linear_solver == "block"
+    assert old.cfg == mech.model_from_dict(with_("integration.linear_solver", "block")).cfg
+    assert mech.Stepper(old).ne.solver == "block"
+
+
+def test_gravity_comes_from_the_config():
+    m = mech.model_from_dict(with_("gravity_m_s2", 3.71))
+    assert m.gravity_m_s2 == 3.71
+    assert m.boom_weight_N == pytest.approx(RAW["boom"]["mass_kg"] * 3.71)
 
 
 def test_unknown_key_is_an_error():

@@ -45,7 +45,7 @@ def test_drive_power_equals_rate_of_energy(theta5_mode, ropes):
     s = st.initial_state()
     for _ in range(300):            # move away from the start so every rate is non-zero
         s, _ = st.step(s)
-    res, r = power_residual(st, s, mech.loads.ZERO_WRENCH)
+    res, r = power_residual(st, s, mech.ZERO_WRENCH)
     assert abs(r["hoist_power_W"]) > 1e3 and abs(r["drag_power_W"]) > 1e3
     assert abs(res) < 1e-6
     if theta5_mode == "prescribed":
@@ -94,7 +94,7 @@ def test_hanging_bucket_tensions_follow_lami():
     st, s = _rest_state(m)
     r = st.evaluate(s)
     assert abs(r["alpha5_rad_s2"]) < 1e-10          # at rest in equilibrium
-    W = m.cfg.bucket.mass_kg * m.g
+    W = m.cfg.bucket.mass_kg * m.gravity_m_s2
     u4 = np.array([-math.cos(s.theta4_rad), -math.sin(s.theta4_rad)])   # hoist pulls H toward T
     u6 = np.array([-math.cos(s.theta6_rad), -math.sin(s.theta6_rad)])   # drag pulls D toward F
     uw = np.array([0.0, -1.0])
@@ -119,10 +119,13 @@ def test_hanging_bucket_tensions_follow_lami():
     assert ix == pytest.approx(comx, abs=1e-6)
 
 
-def test_lami_holds_in_prescribed_mode_at_any_attitude():
-    """The holding torque is a pure couple: it cannot change the force balance."""
+@pytest.mark.parametrize("g", [9.81, 3.71])
+def test_lami_holds_in_prescribed_mode_at_any_attitude(g):
+    """The holding torque is a pure couple: it cannot change the force balance.  The weight is the
+    config's gravity_m_s2 (Mars' 3.71 m/s^2 as well as the default)."""
     m = variant("prescribed", ropes={"hoist_mass_per_m_kg_m": 0.0, "drag_mass_per_m_kg_m": 0.0},
-                prescribed=STILL)
+                prescribed=STILL, gravity_m_s2=g)
+    assert m.gravity_m_s2 == g
     st = mech.Stepper(m)
     s = st.state_at(48.0, 58.0, 1.3)
     r = st.evaluate(s)
@@ -130,7 +133,7 @@ def test_lami_holds_in_prescribed_mode_at_any_attitude():
     e4 = np.array([math.cos(s.theta4_rad), math.sin(s.theta4_rad)])
     e6 = np.array([math.cos(s.theta6_rad), math.sin(s.theta6_rad)])
     A = np.column_stack([-e4, -e6])
-    T = np.linalg.solve(A, np.array([0.0, m.cfg.bucket.mass_kg * m.g]))
+    T = np.linalg.solve(A, np.array([0.0, m.cfg.bucket.mass_kg * g]))
     assert r["hoist_tension_N"] == pytest.approx(T[0], rel=1e-9)
     assert r["drag_tension_N"] == pytest.approx(T[1], rel=1e-9)
 
@@ -161,9 +164,9 @@ def test_sparse_solve_equals_dense(free, motors):
     m = variant("free" if free else "prescribed", mode="motors" if motors else "prescribed")
     st = mech.Stepper(m)
     s = st.initial_state()
-    ne = NewtonEulerSystem(m, free, motors, "splu")
+    ne = NewtonEulerSystem(m, free, motors, "block")
     mf = (3e5, 1e5) if motors else (0.0, 0.0)
-    x, _, _ = ne.solve(s.q(), st.known, mech.Wrench(5e4, -1e4, 2e3, about_m=(61.0, 0.5)), mf)
+    x, _ = ne.solve(s.q(), st.prescribed_accelerations, mech.Wrench(5e4, -1e4, 2e3, about_m=(61.0, 0.5)), mf)
     xd = ne.dense_solve()
     np.testing.assert_allclose(x, xd, rtol=1e-10, atol=1e-6)
     A = ne.A.toarray()
@@ -179,11 +182,11 @@ def test_block_elimination_equals_superlu(free, motors):
     m = variant("free" if free else "prescribed", mode="motors" if motors else "prescribed")
     st = mech.Stepper(m)
     s0 = st.initial_state()
-    ne = NewtonEulerSystem(m, free, motors, "splu")
+    ne = NewtonEulerSystem(m, free, motors, "block")
     for s, w in ((s0, mech.Wrench()), (st.state_at(s0.r4_m + 3.0, s0.r6_m - 5.0, s0.theta5_rad + 0.3,
                                                     0.4, -1.1, 0.05), mech.Wrench(-2e5, 7e4, -3e4, about_m=(55.0, -2.0)))):
         mf = (4e5, 2e5) if motors else (0.0, 0.0)
-        x, _, _ = ne.solve(s.q(), st.known, w, mf)
+        x, _ = ne.solve(s.q(), st.prescribed_accelerations, w, mf)
         xs = ne.superlu_solve()
         scale = np.abs(xs).max()
         np.testing.assert_allclose(x, xs, rtol=0, atol=1e-12 * scale)

@@ -55,7 +55,7 @@ def test_analytic_load_resists_drag_and_fills_to_capacity():
     cut = mech.mckyes_cutting_force(m.cfg.bucket.inner_width_m, 0.5, math.radians(c.rake_angle_deg),
                                     c.soil_unit_weight_N_m3, c.cohesion_Pa, c.adhesion_Pa, c.surcharge_Pa,
                                     math.radians(c.friction_angle_deg), math.radians(c.soil_tool_friction_deg))
-    payload_N = c.bank_density_kg_m3 * L.payload_m3 * m.g
+    payload_N = c.bank_density_kg_m3 * L.payload_m3 * m.gravity_m_s2
     assert w.fx_N == pytest.approx(cut.horizontal_N * math.tanh(1.0 / 0.05), rel=1e-12)
     assert w.fy_N == pytest.approx(-cut.vertical_N - payload_N, rel=1e-12)
     # the payload weight acts at the COM: its moment about the teeth is (x_com - x_teeth) * (-W)

@@ -40,3 +40,32 @@ def test_bad_config_exits_2_and_writes_nothing(tmp_path):
     out = tmp_path / "never"
     assert main([str(bad), "--out", str(out)]) == 2
     assert not out.exists()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027])
+def test_outputs_are_written_atomically_with_the_umask_mode(tmp_path, umask):
+    """mechanism.files.atomic_path: the written files get the mode an ordinary file gets under the
+    umask (0644 under 022, 0640 under 027), no temporary file is left, and a writer that fails
+    leaves the old file in place."""
+    import os
+    import stat
+
+    from mechanism.files import atomic_path
+
+    old = os.umask(umask)
+    try:
+        out = tmp_path / "run"
+        assert main(["configs/marion7620.yaml", "--out", str(out), "--duration", "0.05"]) == 0
+        path = out / "note.txt"
+        with atomic_path(path) as tmp, open(tmp, "w") as fh:
+            fh.write("first")
+        with pytest.raises(RuntimeError):
+            with atomic_path(path) as tmp, open(tmp, "w") as fh:
+                fh.write("half")
+                raise RuntimeError("writer died")
+    finally:
+        os.umask(old)
+    assert path.read_text() == "first"
+    for name in ("timeseries.csv", "summary.json", "fig04_closure_error.png", "note.txt"):
+        assert stat.S_IMODE((out / name).stat().st_mode) == 0o666 & ~umask, name
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
