@@ -9,11 +9,13 @@ bucket.  World frame = the mechanism's: x horizontal toward the bucket, y up, SI
 Entry point: ``python -m coupling.run CONFIG [--out DIR] [--set k=v] [--quiet] [--gif] [--resume]``
 (``coupling.run.main(argv) -> int``).  Nothing here imports Taichi at import time.
 """
-from .bucket import BucketGeometry, default_bucket, payload, points_in_polygon
-from .config import ConfigError, CouplingConfig, load_config, validate
-from .exchange import (BucketBody, BucketWrench, ConstantWrenchDem, CoupledLoop, FrontEnd, Pose,
-                       ScriptedMechanism)
-from .recorder import Recorder
+from coupling.core.bucket import BucketGeometry, default_bucket, payload, points_in_polygon
+from coupling.core.config import ConfigError, CouplingConfig, load_config, validate
+from coupling.core.adapters import BucketBody, ConstantWrenchDem, FrontEnd, ScriptedMechanism
+from coupling.core.ports import BucketWrench
+from coupling.core.loop import CoupledLoop
+from mechanism import Pose
+from coupling.io.recorder import Recorder
 
 __all__ = ["BucketBody", "BucketGeometry", "BucketWrench", "ConfigError", "ConstantWrenchDem",
            "CoupledLoop", "CouplingConfig", "FrontEnd", "Pose", "Recorder", "ScriptedMechanism",

@@ -1,6 +1,6 @@
 """``python -m coupling CONFIG ...`` is ``python -m coupling.run CONFIG ...``."""
 import sys
 
-from .run import main
+from coupling.run import main
 
 sys.exit(main())

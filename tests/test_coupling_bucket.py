@@ -2,9 +2,8 @@
 import numpy as np
 import pytest
 
-from coupling.bucket import (SHELL, TEETH, default_bucket, payload, points_in_polygon,
-                             polygon_area, to_local, to_world)
-from coupling.config import validate
+from coupling.core.bucket import SHELL, TEETH, default_bucket, payload, points_in_polygon, polygon_area, to_local, to_world
+from coupling.core.config import validate
 
 
 def _geo(width=3.4, **bucket):

@@ -5,8 +5,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from coupling.config import (ConfigError, apply_overrides, load_config, mechanism_dict, parse_set,
-                             resolved_dict, validate)
+from coupling.core.config import ConfigError, apply_overrides, load_config, mechanism_dict, parse_set, resolved_dict, validate
 from coupling.run import main
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

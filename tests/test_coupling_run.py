@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from coupling import exchange
-from coupling.recorder import COUPLING_COLUMNS
+from coupling.core.loop import CoupledLoop
+from coupling.io.recorder import COUPLING_COLUMNS
 from coupling.run import main
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -65,8 +65,10 @@ def test_smoke_run_writes_every_column_and_file(smoke_run):
     assert s["status"] == "ok"
     assert 100 <= s["n_discs"] <= 1000
     assert s["substeps"] * s["dt_s"] == pytest.approx(s["simulated_time_s"], rel=1e-9)
-    # duration 0.3 s as 30 output rows (0.01 s) of whole substeps: within half a substep per row
-    assert abs(s["simulated_time_s"] - 0.3) <= 0.5 * s["dt_s"] * 30 + 1e-12
+    # duration 0.3 s as 30 output rows (0.01 s) of whole substeps: the run ends within half a
+    # substep of 0.3 s and row n within half a substep of n x 0.01 s
+    assert abs(s["simulated_time_s"] - 0.3) <= 0.5 * s["dt_s"]
+    assert np.max(np.abs(t - 0.01 * np.arange(1, len(t) + 1))) <= 0.5 * s["dt_s"] and len(t) == 30
     for col in ("hoist_tension_N", "drag_tension_N", "cutting_fx_N", "bucket_moment_Nm"):
         assert col in s["peaks"] and math.isfinite(s["peaks"][col]["value"])
     # the peak is the recorded extreme, at its recorded time
@@ -78,8 +80,17 @@ def test_smoke_run_writes_every_column_and_file(smoke_run):
     with np.load(out / "bed_initial.npz") as z:
         assert z["x_m"].shape == (s["n_discs"], 2) and z["radius_m"].shape == (s["n_discs"],)
         assert z["bucket_vertices_m"].ndim == 2 and z["bucket_vertices_m"].shape[1] == 2
-    vtk = pytest.importorskip("coupling.vtk_out")
-    assert vtk and len(list((out / "vtk").glob("discs_*"))) == 3     # every 0.1 s of 0.3 s
+    snaps = sorted((out / "vtk").glob("discs_*.vtu"))
+    assert [f.name for f in snaps] == ["discs_000010.vtu", "discs_000020.vtu", "discs_000030.vtu"]  # every 0.1 s
+    pvd = (out / "vtk" / "discs.pvd").read_text()                    # the series lists them, in time
+    assert [line.split('file="')[1].split('"')[0] for line in pvd.splitlines() if "<DataSet" in line] \
+        == [f.name for f in snaps]
+    from PIL import Image
+
+    frames = sorted((out / "gif_frames").glob("frame_*.npz"))        # every 0.02 s from t = 0.01 s
+    with Image.open(out / "cutting.gif") as g:
+        assert g.n_frames == len(frames) == 15 and g.size[0] == resolved["output"]["gif_width_px"]
+    assert s["output_wall_s"]["gif_frames"] == 15 and s["gif_render_s"] > 0
     assert not (out / "checkpoint").exists() or (out / "checkpoint" / "latest").is_file()
 
 
@@ -104,12 +115,12 @@ def test_bed_is_cached_and_reused(smoke_run, cache, tmp_path):
     with np.load(smoke_run / "bed_initial.npz") as a, np.load(out / "bed_initial.npz") as b:
         assert np.array_equal(a["x_m"], b["x_m"])
     # every bed parameter is part of the cache key; a run setting is not
-    from coupling.bed import place_bed
-    from coupling.config import load_config
+    from coupling.core.bed import place_bed
+    from coupling.core.config import load_config
 
     def key(*sets):
         cfg, _ = load_config(SMOKE, list(sets))
-        return place_bed(cfg, -0.6, 59.0, -1.0, 3.4).key()
+        return place_bed(cfg, -0.6, 59.0, -1.0, 3.4, 9.81).key()
 
     base = key()
     for s in ("bed.radius_spread=0.05", "bed.disc_radius_m=0.07", "dem.friction=0.4", "run.seed=2",
@@ -120,22 +131,26 @@ def test_bed_is_cached_and_reused(smoke_run, cache, tmp_path):
 
 def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypatch):
     out = tmp_path / "killed"
-    real_advance = exchange.CoupledLoop.advance
+    real_advance = CoupledLoop.advance
 
     def dying_advance(self, n):
         if self.c.t_s > 0.17:                     # after the checkpoint at 0.1 s, before the next
             raise KeyboardInterrupt
         real_advance(self, n)
 
-    monkeypatch.setattr(exchange.CoupledLoop, "advance", dying_advance)
-    with pytest.raises(KeyboardInterrupt):
-        main(_argv(out, cache, "--gif"))
-    monkeypatch.setattr(exchange.CoupledLoop, "advance", real_advance)
+    monkeypatch.setattr(CoupledLoop, "advance", dying_advance)
+    assert main(_argv(out, cache, "--gif")) == 130       # stopped: no traceback, exit 128 + SIGINT
+    monkeypatch.setattr(CoupledLoop, "advance", real_advance)
     # the dead run left a complete CSV (up to its checkpoint) and no summary
     assert not (out / "summary.json").exists()
     header, part = _read_csv(out / "timeseries.csv")
     assert 5 <= part.shape[0] < 20 and np.all(np.isfinite(part))
 
+    # a checkpoint written before the probe time's rename (dem_ms_per_substep) still resumes
+    state_file = out / "checkpoint" / (out / "checkpoint" / "latest").read_text().strip() / "state.json"
+    state = json.loads(state_file.read_text())
+    state["dem_ms_per_substep"] = state.pop("dem_alone_probe_ms_per_substep")
+    state_file.write_text(json.dumps(state))
     assert main(_argv(out, cache, "--gif", "--resume")) == 0
     h_full, full = _read_csv(smoke_run / "timeseries.csv")
     h_res, res = _read_csv(out / "timeseries.csv")
@@ -153,7 +168,8 @@ def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypa
         assert g_res.n_frames == g_full.n_frames > 5
         for a_im, b_im in zip(ImageSequence.Iterator(g_full), ImageSequence.Iterator(g_res)):
             assert np.array_equal(np.asarray(a_im.convert("RGB")), np.asarray(b_im.convert("RGB")))
-    assert not (out / "gif_spool").exists()
+        # the resumed run re-made the frames after its checkpoint and kept the ones before
+        assert len(list((out / "gif_frames").glob("frame_*.npz"))) == g_res.n_frames
     s_full = json.loads((smoke_run / "summary.json").read_text())
     s_res = json.loads((out / "summary.json").read_text())
     for k in ("substeps", "simulated_time_s", "final_payload_kg", "peak_cutting_resistance_N",
@@ -161,14 +177,13 @@ def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypa
         assert s_res[k] == pytest.approx(s_full[k], rel=1e-9, abs=1e-9), k
 
 
-def test_a_bed_touching_the_bucket_fails_cleanly(taichi_runtime, cache, tmp_path):
-    """A bed placed into the bucket is refused before the first step: exit 1, a summary with
-    status "failed" naming the key, no time series."""
+def test_a_bed_touching_the_bucket_is_refused(taichi_runtime, cache, tmp_path, capsys):
+    """A bed placed into the bucket is a configuration error found at set-up: exit 2 naming the
+    key, and nothing written (before: exit 1 after writing summary.json)."""
     out = tmp_path / "touching"
-    assert main(_argv(out, cache, "--set", "bed.surface_gap_m=-0.5", "--set", "run.duration_s=0.02")) == 1
-    s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "failed" and "bed.surface_gap_m" in s["error"]
-    assert not (out / "timeseries.csv").exists()
+    assert main(_argv(out, cache, "--set", "bed.surface_gap_m=-0.5", "--set", "run.duration_s=0.02")) == 2
+    assert "bed.surface_gap_m" in capsys.readouterr().err
+    assert not out.exists()
 
 
 @pytest.mark.slow

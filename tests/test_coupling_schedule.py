@@ -1,4 +1,4 @@
-"""The operating schedule (config section ``schedule``, coupling.schedule): it parses with clear
+"""The operating schedule (config section ``schedule``, coupling.core.schedule): it parses with clear
 errors, follows its rope-rate setpoints, and a carry brings the bucket to rest on the ropes with
 its payload: the vertical rope support then equals bucket + payload weight (static equilibrium)."""
 import json
@@ -8,12 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.config import ConfigError, validate
-from coupling.run import check_schedule
-from coupling.schedule import OperatingSchedule
+from coupling.core.config import ConfigError, validate
+from coupling.core.schedule import OperatingSchedule, check_schedule
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-G = 9.81
 
 
 def _errors(raw):
@@ -38,7 +36,7 @@ def test_schedule_parses_in_si_units():
     assert lift.rigging_rate_rad_s is None and carry.start_after_s == 1.3 and tilt.start_fill_factor == 0.5
     assert validate({}).schedule.phases == ()          # no schedule: the mechanism's own motion
     # every shipped config validates
-    from coupling.config import load_config
+    from coupling.core.config import load_config
     for name in ("bench_carry.yaml", "smoke_carry.yaml"):
         cfg, _ = load_config(CONFIGS / name)
         assert len(cfg.schedule.phases) >= 2, name
@@ -152,7 +150,7 @@ def test_mechanism_carry_comes_to_rest_and_the_ropes_hold_bucket_plus_payload():
     constant payload weight W_p hanging in the bucket: at rest the vertical rope support on link 5
     is m5 g + W_p exactly (statics), and the hoist span shortened by the area under the rate schedule."""
     import mechanism as mech
-    from coupling.config import load_config, mechanism_dict
+    from coupling.core.config import load_config, mechanism_dict
 
     cfg, d = load_config(CONFIGS / "bench_carry.yaml")
     model = mech.model_from_dict(mechanism_dict(cfg, d))
@@ -167,13 +165,13 @@ def test_mechanism_carry_comes_to_rest_and_the_ropes_hold_bucket_plus_payload():
     w_p = 30e3                                          # N, payload weight, pressing down in the bucket
     pose = stepper.bucket_pose(state)
     r4_0, y0 = state.r4_m, pose.y_m
+    acc = None                                          # the model's own until the first phase
     for _ in range(int(round(2.2 / h))):
-        acc = sched.update(state.t_s, 0.0, (state.r4_dot_m_s, state.r6_dot_m_s, state.omega5_rad_s))
-        if acc is not None:
-            stepper.set_prescribed_accelerations(*acc)
+        acc = sched.update(state.t_s, 0.0, (state.r4_dot_m_s, state.r6_dot_m_s, state.omega5_rad_s)) or acc
         for _ in range(int(round(h / dt))):
             p = stepper.bucket_pose(state)
-            state, _ = stepper.step(state, mech.Wrench(0.0, -w_p, 0.0, about_m=(p.x_m, p.y_m)), dt)
+            state, _ = stepper.step(state, mech.Wrench(0.0, -w_p, 0.0, about_m=(p.x_m, p.y_m)), dt,
+                                    accelerations=acc)
     # at rest: every rate zero (to rounding), bucket risen
     assert abs(state.r4_dot_m_s) < 1e-9 and abs(state.r6_dot_m_s) < 1e-9 and abs(state.omega5_rad_s) < 1e-9
     p = stepper.bucket_pose(state)
@@ -185,10 +183,50 @@ def test_mechanism_carry_comes_to_rest_and_the_ropes_hold_bucket_plus_payload():
     v1 = 0.6 + a0 * 0.2
     area = 0.6 * 0.2 + 0.5 * a0 * 0.2 ** 2 + 0.5 * (v1 - 1.2) * 0.4 - 1.2 * 0.6 + 0.5 * (-1.2) * 0.4
     assert state.r4_m - r4_0 == pytest.approx(area, abs=1e-6)
-    row = stepper.evaluate(state, mech.Wrench(0.0, -w_p, 0.0, about_m=(p.x_m, p.y_m)))
+    row = stepper.evaluate(state, mech.Wrench(0.0, -w_p, 0.0, about_m=(p.x_m, p.y_m)), acc)
     support = -(row["F54y_N"] + row["F56y_N"])
-    assert support == pytest.approx(model.cfg.bucket.mass_kg * model.g + w_p, rel=1e-9)
+    assert support == pytest.approx(model.cfg.bucket.mass_kg * model.gravity_m_s2 + w_p, rel=1e-9)
     assert row["hoist_tension_N"] > 0 and row["drag_tension_N"] > 0
+
+
+def test_front_end_passes_the_schedule_accelerations_into_each_step_and_checkpoints_them():
+    """coupling.core.adapters.FrontEnd.accelerations (what the run's schedule sets) reach Stepper.advance
+    as an input: the front end follows the stepper driven with them, its step powers are its row's,
+    the stepper's own accelerations stay the model's, and a checkpoint restores them."""
+    import mechanism as mech
+    from coupling.core.config import load_config, mechanism_dict
+    from coupling.core.adapters import FrontEnd
+
+    cfg, d = load_config(CONFIGS / "bench_carry.yaml")
+    model = mech.model_from_dict(mechanism_dict(cfg, d))
+    front = FrontEnd(mech, mech.Stepper(model))
+    own = front.stepper.prescribed_accelerations
+    acc = (0.4, -0.3, -0.05)                         # r4'', r6'' (m/s^2), alpha5 (rad/s^2)
+    front.accelerations = list(acc)
+    ref = mech.Stepper(model)
+    s = ref.initial_state()
+    dt = 0.005
+    for _ in range(30):
+        p = front.pose()
+        assert p == ref.bucket_pose(s)
+        w = mech.Wrench(2e4, -3e4, 1e3, about_m=(p.x_m, p.y_m))
+        row = front.row(w)
+        powers = front.step(w, dt)
+        s, ref_row = ref.step(s, w, dt, accelerations=acc)
+        assert row == ref_row and powers == (row["hoist_power_W"], row["drag_power_W"])
+        assert front.state == s and front.t_s == s.t_s
+    assert row["r4_ddot_m_s2"] == acc[0] and row["alpha5_rad_s2"] == acc[2]
+    assert front.stepper.prescribed_accelerations == own != acc
+    # the checkpoint carries them (through JSON, as checkpoint files do)
+    again = FrontEnd(mech, mech.Stepper(model))
+    again.load_state_dict(json.loads(json.dumps(front.state_dict())))
+    assert again.accelerations == acc and again.state == front.state
+    w = mech.Wrench(1e4, 0.0, 0.0, about_m=(0.0, 0.0))
+    assert again.step(w, dt) == front.step(w, dt) and again.state == front.state
+    front.accelerations = None                       # back to the model's own
+    assert front.row(w)["r4_ddot_m_s2"] == own[0]
+    with pytest.raises(ValueError, match="accelerations"):
+        front.accelerations = (1.0, 2.0)
 
 
 # ------------------------------------------------------------------ the coupled carry (DEM)
@@ -206,8 +244,11 @@ def carry_run(taichi_runtime, tmp_path_factory):
 def test_coupled_carry_hangs_the_payload_on_the_ropes(carry_run):
     """Dig, lift, stop: the bucket leaves the bed with a payload that stays inside the domain
     (the run completes), and at rest the rope support equals bucket + carried disc weight."""
-    from coupling.validation.coupled import _carry_rows
-    from coupling.validation.data import read_csv, read_json
+    import mechanism as mech
+    from coupling.core.config import load_config, mechanism_dict
+    from coupling.studies.validation.coupled import carry_rows
+    from coupling.io.files import read_csv
+    from coupling.studies.validation.data import read_json
 
     ts = read_csv(carry_run / "timeseries.csv")
     summary = read_json(carry_run / "summary.json")
@@ -215,14 +256,25 @@ def test_coupled_carry_hangs_the_payload_on_the_ropes(carry_run):
     assert [p["name"] for p in summary["schedule"]] == ["lift", "carry"]
     assert all(p["start_s"] is not None for p in summary["schedule"])
     assert set(np.unique(ts["schedule_phase"])) == {0.0, 1.0, 2.0}
-    rows, why, window = _carry_rows(carry_run, ts, summary)
+    rows, why, window = carry_rows(carry_run, ts, summary)
     assert rows.sum() >= 10, why
     pk = ts["payload_kg"][rows]
     assert pk.mean() > 500.0                        # something was dug and stayed in the bucket
     assert np.ptp(pk) <= 0.1 * pk.mean()            # a constant payload while hanging
     m5 = 24000.0
     support = -(ts["F54y_N"] + ts["F56y_N"])[rows]
-    carried = m5 + pk + ts["outside_contact_kg"][rows]   # payload + discs lodged on the outside
-    assert np.mean(support) == pytest.approx(np.mean(carried) * G, rel=0.01)
+    cfg, d = load_config(CONFIGS / "smoke_carry.yaml")
+    g = mech.model_from_dict(mechanism_dict(cfg, d)).gravity_m_s2     # the run's gravity (m/s^2)
+    # at rest the ropes carry the bucket's weight plus the vertical force of the discs on it,
+    # row by row: sum F_y = 0 on the bucket, -(F54y + F56y) = m5 g - bucket_fy (N)
+    np.testing.assert_allclose(support, m5 * g - ts["bucket_fy_N"][rows], rtol=1e-9)
+    # ... and that force is the weight of the discs it carries: the payload plus discs lodged on
+    # its outside.  Counted by disc centres (inside the payload polygon, or touching a segment), the
+    # count misses discs heaped above the strike line and includes discs wedged against the bed-side
+    # plates: on three trajectories (dt 1.2e-4, 3.2e-4, 3.205e-4 s) the counted mass was +4 %, -4 %
+    # and +11 % of the felt one, which a 1 % check of the total (mostly the bucket's 24 t) hid or
+    # tripped by chance.  Here the disc side alone, to the counting's granularity.
+    counted = pk + ts["outside_contact_kg"][rows]
+    assert np.mean(-ts["bucket_fy_N"][rows]) == pytest.approx(np.mean(counted) * g, rel=0.15)
     # the bucket is at rest: rope rates zero
     assert np.max(np.abs(ts["r4_dot_m_s"][rows])) < 1e-9 and np.max(np.abs(ts["r6_dot_m_s"][rows])) < 1e-9

@@ -5,8 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from coupling.bucket import SHELL, TEETH, to_world
-from coupling.exchange import BucketBody, BucketWrench, CoupledLoop, Pose, ScriptedMechanism
+from coupling.core.bucket import SHELL, TEETH, to_world
+from mechanism import Pose
+
+from coupling.core.adapters import BucketBody, ScriptedMechanism
+from coupling.core.ports import BucketWrench
+from coupling.core.loop import CoupledLoop
 
 K_N = 2.0e6      # N/m
 G = 9.81
@@ -56,23 +60,25 @@ def test_bucket_wrench_is_the_sum_of_contact_forces(taichi_runtime, angle):
     mom = arm[:, 0] * f[:, 1] - arm[:, 1] * f[:, 0]
 
     w = mech.wrenches[-1]                                      # what the mechanism received
-    assert w.about_m == origin
+    teeth = loop.last_wrench.teeth
+    assert loop.last_wrench.total == w
+    assert w.about_m == origin and teeth.about_m == origin
     assert w.fx_N == pytest.approx(f[:, 0].sum(), abs=1e-6 * np.abs(f).sum())
     assert w.fy_N == pytest.approx(f[:, 1].sum(), rel=1e-9)
     assert w.moment_Nm == pytest.approx(mom.sum(), rel=1e-9)
-    assert w.teeth_fy_N == pytest.approx(f[on_teeth, 1].sum(), rel=1e-9)
-    assert w.teeth_moment_Nm == pytest.approx(mom[on_teeth].sum(), rel=1e-9)
+    assert teeth.fy_N == pytest.approx(f[on_teeth, 1].sum(), rel=1e-9)
+    assert teeth.moment_Nm == pytest.approx(mom[on_teeth].sum(), rel=1e-9)
     # and equilibrium: the discs' whole weight rests on the bucket
     assert w.fy_N == pytest.approx(-G * m.sum(), rel=1e-9)
     # the moment moves with the point it is taken about: M_b = M_a + (a - b) x F
     b = (origin[0] + 3.0, origin[1] - 1.0)
-    wb = BucketBody(sim, body).wrench(b)
+    wb = BucketBody(sim, body).wrench(b).total
     assert wb.moment_Nm == pytest.approx(w.moment_Nm + (origin[0] - b[0]) * w.fy_N
                                          - (origin[1] - b[1]) * w.fx_N, rel=1e-9)
 
 
 def test_tip_of_a_turned_frame_lands_where_the_pose_says(taichi_runtime):
-    """The DEM body and coupling.bucket.to_world agree on the bucket frame (pose angle CCW)."""
+    """The DEM body and coupling.core.bucket.to_world agree on the bucket frame (pose angle CCW)."""
     td = taichi_runtime
     law = td.LinearSpringDashpot(k_n=K_N, restitution=0.5, friction=0.0, k_t_ratio=2.0 / 7.0)
     sim = td.Simulation(law=law, gravity=(0.0, 0.0), thickness_m=1.0, domain=((-5, -5), (5, 5)))
@@ -87,7 +93,7 @@ def test_tip_of_a_turned_frame_lands_where_the_pose_says(taichi_runtime):
     sim.add_discs(x=[tip - 0.05 * np.array([math.cos(a), math.sin(a)]) + (rad - 1e-3) * n],
                   radius=[rad], density=1000.0)
     sim.step(1)
-    w = BucketBody(sim, body).wrench((x, y))
+    w = BucketBody(sim, body).wrench((x, y)).total
     f = np.array([w.fx_N, w.fy_N])
     assert np.linalg.norm(f) > 0
     assert np.allclose(f / np.linalg.norm(f), -n, atol=1e-6)      # pushes the body away from the disc
@@ -96,49 +102,53 @@ def test_tip_of_a_turned_frame_lands_where_the_pose_says(taichi_runtime):
 
 
 @pytest.mark.parametrize("angle", [0.0, 0.4])
-def test_fast_wrench_and_pose_equal_the_public_api_bit_for_bit(taichi_runtime, angle):
-    """The loop's per-substep fast path (tuples read from the engine's per-tag sums) hands over
-    exactly what ``body.wrench(about)`` and ``body.set_pose`` would."""
+def test_the_port_hands_over_what_the_engine_api_gives_bit_for_bit(taichi_runtime, angle):
+    """BucketBody (the DEM port) hands over exactly ``body.wrench(about)``'s total and teeth rows,
+    and its pose goes to the body unchanged."""
     td = taichi_runtime
     sim, body, origin, _ = _scene(td, angle)
     dem = BucketBody(sim, body)
-    assert dem._fast_ready()
     sim.step(20)
     for about in (origin, (origin[0] + 0.37, origin[1] - 1.3), (0.0, 0.0)):
-        got = dem.wrench_tuple(*about)
-        ref = dem.wrench(about)
-        assert got == (ref.fx_N, ref.fy_N, ref.moment_Nm, ref.teeth_fx_N, ref.teeth_fy_N,
-                       ref.teeth_moment_Nm)
-        assert any(v != 0.0 for v in got)
-    p = (origin[0] + 0.01, origin[1] - 0.002, angle + 0.01, 0.5, -0.1, 0.2)
-    dem.set_pose_tuple(p)
-    assert body.pose == p
+        got = dem.wrench(about)
+        ref = body.wrench(about)
+        assert isinstance(got, BucketWrench)
+        assert tuple(got.total) == (ref.fx_N, ref.fy_N, ref.moment_Nm, about)
+        assert tuple(got.teeth)[:3] == tuple(ref[TEETH].tolist()) and got.teeth.about_m == about
+        assert any(v != 0.0 for v in got.total[:3])
+    p = Pose(origin[0] + 0.01, origin[1] - 0.002, angle + 0.01, 0.5, -0.1, 0.2)
+    dem.set_pose(p)
+    assert body.pose == tuple(p)
 
 
-def test_fast_and_general_loop_paths_agree(taichi_runtime):
-    """CoupledLoop's k = 1 fast path and its general path give the same trajectory, counters and
-    last wrench for a scripted bucket pressing into resting discs."""
+def test_loop_counters_integrate_the_teeth_force_the_mechanism_was_handed(taichi_runtime):
+    """A scripted bucket pressing into resting discs: the loop's cutting impulse, engaged time and
+    peak are the integrals and maximum of |F_teeth| over the wrenches it handed over (summed in
+    substep order), and the total it handed to the mechanism is the port's."""
     td = taichi_runtime
-    runs = []
-    for fast in (True, False):
-        sim, body, origin, _ = _scene(td, 0.4)
-        mech = ScriptedMechanism(lambda t: Pose(origin[0], origin[1] - 0.05 * t, 0.4, 0.0, -0.05, 0.0))
-        loop = CoupledLoop(mech, BucketBody(sim, body), exchange_every=1)
-        assert not loop._fast                       # a scripted mechanism has no tuple port
-        if fast:                                    # give it one, same semantics
-            mech.pose_tuple = lambda: tuple(vars(mech.pose()).values())
+    sim, body, origin, _ = _scene(td, 0.4)
 
-            def step_powers(fx, fy, m, about, dt, mech=mech):
-                mech.step(BucketWrench(fx, fy, m, 0.0, 0.0, 0.0, about), dt)
-                return 0.0, 0.0
-            mech.step_powers = step_powers
-            mech.row_before_last_step = lambda: {}
-            loop = CoupledLoop(mech, BucketBody(sim, body), exchange_every=1)
-            assert loop._fast
-        loop.advance(150)
-        runs.append((sim.positions(), [(w.fx_N, w.fy_N, w.moment_Nm) for w in mech.wrenches],
-                     loop.c.cutting_impulse_Ns, loop.c.engaged_time_s, loop.last_wrench.teeth_fx_N))
-    a, b = runs
-    np.testing.assert_array_equal(a[0], b[0])
-    assert a[1] == b[1] and a[2:] == b[2:]
-    assert a[2] > 0
+    class Recording(BucketBody):
+        seen = []
+
+        def wrench(self, about):
+            w = super().wrench(about)
+            self.seen.append(w)
+            return w
+
+    mech = ScriptedMechanism(lambda t: Pose(origin[0], origin[1] - 0.05 * t, 0.4, 0.0, -0.05, 0.0))
+    dem = Recording(sim, body)
+    loop = CoupledLoop(mech, dem, exchange_every=1)
+    loop.advance(150)
+    dt = loop.dt_s
+    assert len(dem.seen) == 150 and [w.total for w in dem.seen] == mech.wrenches
+    impulse = engaged = peak = 0.0
+    for w in dem.seen:
+        f = math.hypot(w.teeth.fx_N, w.teeth.fy_N)
+        impulse += f * dt
+        if f > 0.0:
+            engaged += dt
+            peak = max(peak, f)
+    assert impulse > 0.0 and engaged > 0.0
+    assert (loop.c.cutting_impulse_Ns, loop.c.engaged_time_s, loop.c.cutting_peak_N) == (impulse, engaged, peak)
+    assert loop.last_wrench == dem.seen[-1]

@@ -1,8 +1,6 @@
-"""Figures of a finished run (coupling.plots), from a synthetic run folder built here."""
+"""Figures of a finished run (coupling.io.plots, command coupling.plots), from a synthetic run folder built here."""
 import csv
 import json
-import math
-import types
 import warnings
 from pathlib import Path
 
@@ -10,8 +8,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from coupling import plots
-from coupling.plots import FIGURES, bucket_outline_world, plot_run, read_timeseries
+from coupling.io import plots
+from coupling.io.figures import fig07_bucket_trajectory_bed
+from coupling.io.files import read_csv
+from coupling.io.panels import rate
+from coupling.io.plots import FIGURES, MECHANISM_FIGURES, plot_run
+from coupling.io.run_data import load_run
+from mechanism import plots as mech_plots
+from mechanism.model import GRAVITY_M_S2
 
 MECH_COLUMNS = (
     "t_s r4_m r5_m r6_m theta4_rad theta5_rad theta6_rad omega4_rad_s omega6_rad_s alpha4_rad_s2 "
@@ -80,33 +84,28 @@ def test_full_run_writes_every_figure(tmp_path, capsys):
     assert plots.main([str(tmp_path / "nothing_here")]) == 2
 
 
-def test_mechanism_figures_are_delegated_and_fall_back(tmp_path, monkeypatch):
-    calls = []
+def test_mechanism_figures_are_the_mechanisms_own_and_fall_back(tmp_path, monkeypatch):
+    run = write_run(tmp_path / "run", synthetic_columns())
+    cols = read_csv(run / "timeseries.csv")
+    own = mech_plots.plot_closure_error(cols, tmp_path / "mech")       # drawn by mechanism.plots itself
 
-    def plot_closure_error(c, out_dir):
-        calls.append(("closure", sorted(c)))
-        p = Path(out_dir) / "fig04_closure_error.png"
-        Image.new("RGB", (200, 150), (10, 200, 30)).save(p)
-        return p
-
-    def plot_boom_forces(c, out_dir):
+    def broken(c, out_dir):
         raise RuntimeError("broken on purpose")
 
-    fake = types.SimpleNamespace(
-        plot_closure_error=plot_closure_error,
-        plot_boom_forces=plot_boom_forces,
-        FIGURES={plot_closure_error: ["closure_error_m"], plot_boom_forces: ["F12x_N"]},
-    )
-    monkeypatch.setattr(plots, "_mechanism_plots", lambda: fake)
-    run = write_run(tmp_path / "run", synthetic_columns())
-    with pytest.warns(RuntimeWarning, match="plot_boom_forces failed"):
+    monkeypatch.setitem(MECHANISM_FIGURES, "fig11_boom_forces", broken)
+    monkeypatch.setitem(mech_plots.FIGURES, broken, ["F12x_N"])
+    with pytest.warns(RuntimeWarning, match="broken failed"):
         paths = plot_run(run)
-    assert len(calls) == 1 and "closure_error_m" in calls[0][1]
     by_name = {p.stem: p for p in paths}
-    # the delegated figure is the mechanism's own image, the failed one is drawn here instead
-    assert np.asarray(Image.open(by_name["fig04_closure_error"]).convert("RGB"))[5, 5].tolist() == [10, 200, 30]
-    assert is_drawn_png(by_name["fig11_boom_forces"])
     assert set(by_name) == set(FIGURES)
+    # the delegated figure is pixel for pixel the mechanism's; the failed one is drawn here instead
+    a, b = (np.asarray(Image.open(p).convert("RGB")) for p in (own, by_name["fig04_closure_error"]))
+    assert a.shape == b.shape and np.array_equal(a, b)
+    assert is_drawn_png(by_name["fig11_boom_forces"])
+    # every delegated name is a figure of this module, drawn by a function mechanism.plots lists
+    assert set(MECHANISM_FIGURES) <= set(FIGURES)
+    monkeypatch.undo()
+    assert all(fn in mech_plots.FIGURES for fn in MECHANISM_FIGURES.values())
 
 
 def test_missing_columns_skip_figures_without_crashing(tmp_path):
@@ -138,37 +137,37 @@ def test_a_run_without_time_draws_only_the_path(tmp_path):
 
 def test_bed_figure_draws_the_discs(tmp_path):
     run = write_run(tmp_path / "run", synthetic_columns())
-    data = plots.load_run(run)
-    out = plots.fig07_bucket_trajectory_bed(data, tmp_path / "bed.png")
+    data = load_run(run)
+    out = fig07_bucket_trajectory_bed(data, tmp_path / "bed.png")
     im = np.asarray(Image.open(out).convert("RGB"), dtype=float)
     disc_px = np.all(np.abs(im - DISC_RGB) < 3, axis=2).mean()
     assert disc_px > 0.05  # 240 touching discs fill a good part of the axes
     # and an inconsistent bed file is rejected with a warning, not drawn
     np.savez(run / "bed_initial.npz", x_m=np.zeros((3, 2)), radius_m=np.ones(2), bucket_vertices_m=np.zeros((3, 2)))
     with pytest.warns(RuntimeWarning, match="radius_m"):
-        assert plots.load_run(run).bed is None
+        assert load_run(run).bed is None
 
 
-def test_bucket_outline_is_the_rigid_motion_of_the_section():
-    local = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0]])
-    w = bucket_outline_world(local, 10.0, 5.0, math.pi / 2)
-    # a quarter turn maps (u, v) to (-v, u), then the origin moves to (10, 5)
-    np.testing.assert_allclose(w, [[10.0, 5.0], [10.0, 8.0], [8.0, 8.0]], atol=1e-12)
-    w = bucket_outline_world(local, -2.0, 1.0, 0.7)
-    d_local = np.linalg.norm(local[:, None] - local[None], axis=2)
-    np.testing.assert_allclose(np.linalg.norm(w[:, None] - w[None], axis=2), d_local, atol=1e-12)
+def test_gravity_is_the_runs_mechanism_model_gravity(tmp_path):
+    """The payload weight m g of Fig. 10 uses the g of the run's mechanism config, not a constant."""
+    run = write_run(tmp_path / "run", synthetic_columns(n=20), bed=False)
+    assert load_run(run).gravity_m_s2 == GRAVITY_M_S2            # no mechanism.resolved.yaml: the default
+    (run / "mechanism.resolved.yaml").write_text("boom:\n  mass_kg: 1.0\n")
+    assert load_run(run).gravity_m_s2 == GRAVITY_M_S2            # key absent: the model's default
+    (run / "mechanism.resolved.yaml").write_text("gravity_m_s2: 1.62\n")
+    assert load_run(run).gravity_m_s2 == 1.62                    # the Moon's, as the run was configured
 
 
 def test_rope_rates_are_differentiated_exactly_for_quadratic_lengths():
     t = np.linspace(0.0, 2.0, 9) ** 1.3  # non-uniform samples
     c = {"t_s": t, "r4_m": 50.0 + 0.6 * t + 0.01 * t**2}
-    np.testing.assert_allclose(plots._rate(c, "r4_m"), 0.6 + 0.02 * t, rtol=1e-10)
+    np.testing.assert_allclose(rate(c, "r4_m"), 0.6 + 0.02 * t, rtol=1e-10)
 
 
-def test_read_timeseries_drops_text_and_keeps_blanks_as_nan(tmp_path):
+def test_read_csv_drops_text_and_keeps_blanks_as_nan(tmp_path):
     p = tmp_path / "timeseries.csv"
     p.write_text("t_s,phase,drag_tension_N\n0.0,fill,1.5\n0.1,fill,\n")
-    c = read_timeseries(p)
+    c = read_csv(p)
     assert set(c) == {"t_s", "drag_tension_N"}
     np.testing.assert_array_equal(c["t_s"], [0.0, 0.1])
     assert c["drag_tension_N"][0] == 1.5 and np.isnan(c["drag_tension_N"][1])

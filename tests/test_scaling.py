@@ -10,7 +10,6 @@ measured can be checked against what was put in. ``test_real_coupled_run_ladder`
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
 import sys
@@ -22,8 +21,11 @@ import psutil
 import pytest
 import yaml
 
-from coupling import scaling
-from coupling.scaling import CSV_COLUMNS, ConfigError, fit_power_law, load_study, run_child, select_rungs
+from coupling.studies import scaling, scaling_report, study_config
+from coupling.studies.procs import run_child
+from coupling.studies.scaling import CSV_COLUMNS, load_study, select_rungs
+from coupling.studies.scaling_report import fit_power_law
+from coupling.studies.study_config import ConfigError
 from _proc import assert_process_ends
 
 REPO = Path(__file__).resolve().parents[1]
@@ -36,6 +38,7 @@ FAKE_RUN = textwrap.dedent('''
     ap = argparse.ArgumentParser()
     ap.add_argument("config"); ap.add_argument("--out", required=True)
     ap.add_argument("--set", action="append", default=[]); ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--overwrite", action="store_true")
     a = ap.parse_args()
     cfg = yaml.safe_load(open(a.config))
     for kv in a.set:
@@ -194,7 +197,7 @@ def test_default_ladder_halves_radius_and_passes_arch(tmp_path):
         ov = dict(rung.overrides)
         assert ov["bed.disc_radius_m"] == rung.disc_radius_m
         assert ov["run.duration_s"] == 0.2 and ov["run.arch"] == "cuda" and ov["output.vtk"] is False
-    args = scaling.set_args(study.rungs[1].overrides)
+    args = study_config.set_args(study.rungs[1].overrides)
     assert "bed.disc_radius_m=0.02" in args and "output.vtk=false" in args
 
 
@@ -204,7 +207,7 @@ def test_shipped_studies_halve_the_bench_radius_and_each_rung_is_a_valid_run(nam
     # the studies in configs/ load, halve the bench's radius rung by rung, and every rung's
     # overrides give a coupled-run configuration that validates (the timing study turns the
     # energy ledger off like the pictures; the cut itself is the bench's)
-    from coupling.config import load_config
+    from coupling.core.config import load_config
 
     root = Path(__file__).resolve().parents[1] / "configs"
     study = load_study(root / name)
@@ -214,7 +217,7 @@ def test_shipped_studies_halve_the_bench_radius_and_each_rung_is_a_valid_run(nam
     assert radii == pytest.approx([bench_r / 2 ** k for k in range(n_rungs)])
     assert dict(study.rungs[0].overrides)["run.duration_s"] == window_s
     for rung in study.rungs:
-        cfg, _ = load_config(root / "bench.yaml", [f"{k}={scaling.format_value(v)}" for k, v in rung.overrides])
+        cfg, _ = load_config(root / "bench.yaml", [f"{k}={study_config.format_value(v)}" for k, v in rung.overrides])
         assert cfg.bed.disc_radius_m == rung.disc_radius_m
         assert cfg.output.bed_energy is False and cfg.output.gif is False
 
@@ -318,25 +321,19 @@ def test_fit_range_excludes_small_rungs_and_failures():
     # fixed overhead dominates the smallest rung; the failed rung carries no cost
     rows = [row("a", 1e3, 5.0), row("b", 6e4, 6e4 * 1e-4), row("c", 2.5e5, 2.5e5 * 1e-4),
             row("d", 1e6, None, status="failed")]
-    fit = scaling.analyse(rows, fit_min_n_discs=50_000)
+    fit = scaling_report.analyse(rows, fit_min_n_discs=50_000)
     assert fit["cost_exponent"] == pytest.approx(1.0, abs=1e-12)
     assert (fit["fit_n_discs_min"], fit["fit_n_discs_max"], fit["fit_rungs"]) == (60000, 250000, ["b", "c"])
     assert fit["cost_exponent_all_rungs"] < 0.9  # the small rung's overhead flattens the curve
 
 
-_HAS_RUN = (importlib.util.find_spec("coupling.run") is not None
-            and (REPO / "configs" / "smoke.yaml").is_file())
-
-
-@pytest.mark.skipif(not _HAS_RUN, reason="coupling.run or configs/smoke.yaml (issue 4) is not in "
-                                         "this checkout yet")
 def test_real_coupled_run_ladder(tmp_path):
     """Two tiny rungs of configs/smoke.yaml through the real coupling.run; one is forced to fail."""
     smoke = REPO / "configs" / "smoke.yaml"
     base = yaml.safe_load(smoke.read_text())
     keys = yaml.safe_load((REPO / "configs" / "scaling.yaml").read_text()).get("keys", {})
     rkey = keys.get("disc_radius", "bed.disc_radius_m")
-    r0 = scaling.lookup(base, rkey)
+    r0 = study_config.lookup(base, rkey)
     assert r0, f"configs/smoke.yaml has no {rkey}"
     study = _write(tmp_path / "scaling_smoke.yaml", {
         "base_config": str(smoke),

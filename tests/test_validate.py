@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from coupling.validation.report import (ERROR, FAIL, MISSING, PASS, Measured, Reference, evaluate,
-                                        load_references, markdown)
+from coupling.studies.validation.report import ERROR, FAIL, MISSING, PASS, Measured, Reference, evaluate, load_references, markdown
 
 REFS = Path(__file__).resolve().parents[1] / "configs" / "validation" / "references.yaml"
 
@@ -71,7 +70,7 @@ def test_bad_reference_entries_name_the_key(bad, key):
 
 
 def test_references_file_covers_every_case_and_nothing_else():
-    from coupling.validation import all_case_ids
+    from coupling.studies.validation import all_case_ids
 
     refs = load_references(REFS)
     ids = all_case_ids()
@@ -81,7 +80,7 @@ def test_references_file_covers_every_case_and_nothing_else():
 
 
 def test_a_raising_group_is_reported_as_error_and_the_run_goes_on(tmp_path):
-    from coupling.validation.runner import CaseGroup, Context, run_cases
+    from coupling.studies.validation.runner import CaseGroup, Context, run_cases
 
     def boom(ctx):
         raise ValueError("broken on purpose")
@@ -106,10 +105,11 @@ def test_a_raising_group_is_reported_as_error_and_the_run_goes_on(tmp_path):
 
 
 def test_area_fraction_of_a_hexagonal_lattice():
-    from coupling.validation.dem import area_fraction, hex_fill
+    import taichi_dem as td
+    from coupling.studies.validation.dem import area_fraction
 
-    pos, rad = hex_fill(0.0, 1.0, 0.0, 1.0, 0.01, 0.0, seed=0)
-    # hex_fill spaces equal discs at 2 r x 1.02 before jitter (jitter keeps every disc inside its cell)
+    pos, rad = td.fill_region(0.0, 0.0, 1.0, 1.0, 0.01, jitter=1.0, gap=0.02, seed=0)
+    # the cases' fill: equal discs spaced 2 r x 1.02 before jitter (jitter keeps every disc inside its cell)
     expected = math.pi / (2.0 * math.sqrt(3.0)) / 1.02 ** 2
     assert area_fraction(pos, rad, (0.1, 0.9, 0.1, 0.9), n_side=300) == pytest.approx(expected, rel=5e-3)
 
@@ -118,7 +118,7 @@ def test_area_fraction_of_a_hexagonal_lattice():
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory, taichi_runtime):
     """One `--quick` run with the reference of one case removed from a copy of the references."""
-    from coupling.validate import main
+    from coupling.studies.validate import main
 
     tmp = tmp_path_factory.mktemp("validate")
     raw = yaml.safe_load(REFS.read_text())
@@ -133,14 +133,16 @@ def quick_run(tmp_path_factory, taichi_runtime):
 
 
 def test_quick_run_reports_every_case(quick_run):
-    from coupling.validation import all_case_ids
+    from coupling.studies.validation import all_case_ids
 
     cases = {c["id"]: c for c in quick_run["results"]["cases"]}
     assert sorted(cases) == sorted(all_case_ids())
     text = (quick_run["out"] / "VALIDATION.md").read_text()
+    sections = {part.split("\n", 1)[0].strip(): part for part in text.split("\n### ")[1:]}
     for cid, c in cases.items():
-        assert f"### {cid}" in text
-        assert c["status"] in (PASS, FAIL, ERROR, MISSING)
+        assert cid in sections, cid
+        # the report shows the status the results file holds, for every case
+        assert f"status: **{c['status']}**" in sections[cid], (cid, c["status"])
         if c["status"] != ERROR and cid != quick_run["removed"]:
             assert c["source"] and c["tolerance"], cid
         if c["status"] == ERROR:
@@ -174,13 +176,13 @@ def test_quick_run_physics_cases_that_must_hold_at_any_size(quick_run):
 def test_scaling_csv_is_read_from_a_relative_path_and_keeps_full_window_rungs(tmp_path, monkeypatch):
     # --scaling-csv runs/.../scaling.csv (relative to the working folder) must work, and a rung
     # that ran a shorter window (the 1M rung of configs/scaling.yaml) is left out of the comparison
-    from coupling.validation.convergence import _from_scaling_csv
+    from coupling.studies.validation.convergence import from_scaling_csv
 
     (tmp_path / "s.csv").write_text(
         "rung,disc_radius_m,simulated_time_s,mean_cutting_resistance_N\n"
         "a,0.03,0.24,3000\nb,0.015,0.24,4600\nc,0.0075,0.24,6000\nd,0.00375,0.03,0\n")
     monkeypatch.chdir(tmp_path)
-    radii, forces, run = _from_scaling_csv(Path("s.csv"))
+    radii, forces, run = from_scaling_csv(Path("s.csv"))
     assert radii == [0.03, 0.015, 0.0075] and forces == [3000.0, 4600.0, 6000.0]
     assert run["rungs_with_data"] == 3 and run["rungs_in_file"] == 4
     assert Path(run["source"]).is_absolute()            # outside the repository: the full path

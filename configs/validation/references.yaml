@@ -235,7 +235,7 @@ coupled.bed_packing:
   unit: "-"
   why_tolerance: "physical bounds for a settled frictional disc bed"
 coupled.carry_support:
-  source: "Static equilibrium of bucket, rigging and payload hanging at rest on the ropes (Newton's first law on link 5): -(F54y + F56y) = (m_bucket + m_payload) g, m_payload = mass of the discs whose centres lie in the bucket's payload region; carry window: after the run's last schedule phase has ramped down plus 0.3 s, bucket >= 1 m above the bed, teeth force <= 5 % of its peak (coupling/validation/coupled.py)"
+  source: "Static equilibrium of bucket, rigging and payload hanging at rest on the ropes (Newton's first law on link 5): -(F54y + F56y) = (m_bucket + m_payload) g, m_payload = mass of the discs whose centres lie in the bucket's payload region; carry window: after the run's last schedule phase has ramped down plus 0.3 s, bucket >= 1 m above the bed, teeth force <= 5 % of its peak (coupling/studies/validation/coupled.py)"
   compare: value
   rel_tol: 0.03
   unit: N

@@ -1,0 +1,134 @@
+"""The bed's specification: everything that determines a settled bed (:class:`BedSpec`, whose
+hash is the cache key), its placement under the bucket's path (:func:`place_bed`), its walls and
+the size estimates made before anything is generated.  The generator is
+:mod:`coupling.core.bed_generation`, the cache :mod:`coupling.core.bed`.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+BED_FORMAT = 4          # bump when the generator changes, so old caches are not reused
+TILED_FORMAT = 2        # the same for the refined (tiled) generator (in the key of tiled beds only)
+TILE_MIN_DISCS: int | None = 150_000   # beds of at least this many discs are refined; None: never
+# Settled depth / filled depth of this generator's lattice (radius spread 0-0.2), measured on
+# generated beds (0.84 at r = 0.08 m and 7 rows, 0.88 at r = 0.03 m and 60 rows); used only to aim the
+# settled surface at the requested height, the real surface is measured and reported.
+SETTLED_OVER_FILLED = 0.87
+APRON_M = 2.5           # floor length beyond each end wall (m)
+
+
+@dataclass(frozen=True)
+class BedSpec:
+    """Everything that determines a settled bed (and so its cache key). SI units."""
+    x_min_m: float
+    x_max_m: float
+    floor_y_m: float
+    fill_height_m: float
+    wall_height_m: float
+    radius_m: float
+    radius_spread: float
+    density_kg_m3: float
+    jitter: float
+    seed: int
+    thickness_m: float
+    k_n_N_m: float
+    restitution: float
+    friction: float
+    k_t_ratio: float
+    rolling_friction: float
+    dt_s: float | None
+    dt_fraction: float
+    domain_m: tuple[tuple[float, float], tuple[float, float]]
+    settle_rms_speed_m_s: float
+    settle_min_s: float
+    settle_max_s: float
+    arch: str
+    precision: str
+    gravity_m_s2: float          # g (m/s^2, along -y): the mechanism model's ``gravity_m_s2``
+
+    def key(self) -> str:
+        """sha256 of the canonical JSON of every field (and the generator version)."""
+        d = asdict(self)
+        d["format"] = BED_FORMAT
+        if tiled(self):                  # lattice beds keep the keys they had
+            d["tiled_format"] = TILED_FORMAT
+        text = json.dumps(d, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+
+def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
+              thickness_m: float, gravity_m_s2: float) -> BedSpec:
+    """BedSpec for a coupled run from the config and the bucket's initial world placement.
+
+    lowest_y_m: lowest point of the bucket (shell and teeth) at t = 0; tip_x_m: tooth tip x;
+    forward_x: sign of the world-x component of the digging direction (toward the lip);
+    thickness_m: the DEM disc thickness, the bucket's inside width; gravity_m_s2: g (m/s^2), the
+    mechanism model's, so that the bed settles and the run steps under the same gravity.
+    """
+    b, d = cfg.bed, cfg.dem
+    # wanted settled (median) surface; single discs stand up to ~r_max above the median
+    surface = lowest_y_m - b.surface_gap_m - b.disc_radius_m * (1.0 + b.radius_spread)
+    fill = b.depth_m / SETTLED_OVER_FILLED           # filled depth that settles to depth_m
+    floor = surface - b.depth_m
+    if forward_x <= 0:           # digging toward -x (toward the machine): bed extends to -x
+        x_max = tip_x_m + b.behind_teeth_m
+        x_min = x_max - b.length_m
+    else:
+        x_min = tip_x_m - b.behind_teeth_m
+        x_max = x_min + b.length_m
+    # DEM domain: the bed box and its floor aprons, with room above for the bucket and its load
+    domain = ((float(x_min - APRON_M - 0.5), float(floor - 1.0)),
+              (float(x_max + APRON_M + 0.5), float(surface + b.headroom_m)))
+    return BedSpec(x_min_m=float(x_min), x_max_m=float(x_max), floor_y_m=float(floor),
+                   fill_height_m=float(fill), wall_height_m=float(fill + 0.5),
+                   radius_m=b.disc_radius_m, radius_spread=b.radius_spread,
+                   density_kg_m3=b.solid_density_kg_m3, jitter=b.jitter, seed=cfg.run.seed,
+                   thickness_m=float(thickness_m), k_n_N_m=d.k_n_N_m,
+                   restitution=d.restitution, friction=d.friction, k_t_ratio=d.k_t_ratio,
+                   rolling_friction=d.rolling_friction, dt_s=d.dt_s, dt_fraction=d.dt_fraction,
+                   domain_m=domain,
+                   settle_rms_speed_m_s=b.settle_rms_speed_m_s, settle_min_s=b.settle_min_s,
+                   settle_max_s=b.settle_max_s,
+                   arch=cfg.run.arch, precision=cfg.run.precision, gravity_m_s2=float(gravity_m_s2))
+
+
+def bed_walls(spec: BedSpec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """Floor (with an apron beyond each end wall, catching what the bucket spills over them)
+    and the two end walls, as (a, b) segment end points."""
+    x0, x1, y0 = spec.x_min_m, spec.x_max_m, spec.floor_y_m
+    y1 = y0 + spec.wall_height_m
+    return [((x0 - APRON_M, y0), (x1 + APRON_M, y0)), ((x0, y0), (x0, y1)), ((x1, y0), (x1, y1))]
+
+
+
+def estimated_discs(spec: BedSpec) -> float:
+    """Discs the lattice puts in the bed box (hexagonal, spacing 2 r_max): box area / (2 sqrt(3) r_max^2)."""
+    r_max = spec.radius_m * (1.0 + spec.radius_spread)
+    return (spec.x_max_m - spec.x_min_m) * spec.fill_height_m / (2.0 * np.sqrt(3.0) * r_max ** 2)
+
+
+def tiled(spec: BedSpec) -> bool:
+    """Whether the bed is refined from the bed of twice the radius rather than settled from a lattice."""
+    return TILE_MIN_DISCS is not None and bool(estimated_discs(spec) >= TILE_MIN_DISCS)
+
+
+def coarse_spec(spec: BedSpec) -> BedSpec:
+    """The bed a refined bed is made from: the same in every field but twice the radius."""
+    return replace(spec, radius_m=2.0 * spec.radius_m)
+
+
+
+def lattice_shape(spec: BedSpec) -> tuple[int, int]:
+    """(rows, columns) of the hexagonal lattice :func:`lattice` fills the bed box with."""
+    r_max = spec.radius_m * (1.0 + spec.radius_spread)
+    a = 2.0 * r_max * (1.0 + 1e-3)
+    dy = a * np.sqrt(3.0) / 2.0
+    width = spec.x_max_m - spec.x_min_m
+    return (int(np.floor((spec.fill_height_m - 2 * r_max) / dy)) + 1,
+            int(np.floor((width - 2 * r_max - 0.5 * a) / a)) + 1)
+

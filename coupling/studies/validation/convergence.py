@@ -1,0 +1,98 @@
+"""Case 5: convergence of the cutting resistance as the disc radius halves.
+
+Two ladders: the blade cut of case 4 in a smaller box at radius r, r/2 (and r/4 in the full run),
+and the bench cut of ``python -m coupling.scaling`` read from its ``scaling.csv``
+(``--scaling-csv``, default ``runs/scaling/scaling.csv``; ``mean_cutting_resistance_N`` per rung).  The check is a
+self-convergence test in the sense of grid-convergence studies (Roache 1998, Verification and
+Validation in Computational Science and Engineering): the change between the two finest rungs,
+relative to the finest, must be within the tolerance; with three or more rungs the observed order
+p = ln(|f2 - f1| / |f3 - f2|) / ln(2), f1 the coarsest, is reported (Richardson 1911, ratio 2).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from coupling.studies.validation import plotting
+from coupling.studies.validation.cutting import blade_cut, settled_bed, steady_force
+from coupling.io.files import read_csv
+from coupling.studies.validation.data import REPO
+from coupling.studies.validation.report import Measured
+from coupling.studies.validation.runner import Context, case_group
+
+
+def from_scaling_csv(path: Path) -> tuple[list[float], list[float], dict]:
+    cols = read_csv(path)
+    for c in ("disc_radius_m", "mean_cutting_resistance_N"):
+        if c not in cols:
+            raise KeyError(f"{path}: column {c!r} missing")
+    r, f = cols["disc_radius_m"], cols["mean_cutting_resistance_N"]
+    ok = np.isfinite(r) & np.isfinite(f)
+    if "simulated_time_s" in cols:       # only the rungs that ran the full window (the same cut)
+        t = cols["simulated_time_s"]
+        ok &= np.isfinite(t) & (t >= 0.9 * np.nanmax(np.where(ok, t, np.nan)))
+    order = np.argsort(-r[ok])
+    full = path.resolve()
+    shown = full.relative_to(REPO) if full.is_relative_to(REPO) else full
+    return list(r[ok][order]), list(f[ok][order]), {"source": str(shown), "rungs_with_data": int(ok.sum()),
+                                                    "rungs_in_file": int(r.size)}
+
+
+def _measure(radii, forces, run, ylabel, fig_path, title) -> Measured:
+    """The change between the two finest rungs, the finest as the reference, plus a figure."""
+    if len(radii) < 2:
+        raise RuntimeError(f"need at least two rungs with a cutting resistance, got {len(radii)}")
+    run["forces_N"] = [round(float(f), 3) for f in forces]
+    note = ""
+    if len(radii) >= 3:
+        f1, f2, f3 = forces[-3:]
+        if abs(f2 - f1) > 0 and abs(f3 - f2) > 0:
+            # observed order of convergence for a refinement ratio of 2 (Richardson 1911; Roache 1998)
+            p = math.log(abs(f2 - f1) / abs(f3 - f2)) / math.log(2.0)
+            note = f"observed convergence order p = {p:.2f} over the three finest rungs"
+    fig, ax = plotting.new()
+    ax[0, 0].semilogx(radii, forces, "o-")
+    ax[0, 0].set_xlabel("disc radius [m]")
+    ax[0, 0].set_ylabel(ylabel)
+    ax[0, 0].invert_xaxis()
+    ax[0, 0].set_title(title, fontsize=10)
+    path = plotting.save(fig, fig_path)
+    return Measured(float(forces[-2]), run, reference_value=float(forces[-1]), figures=[path], note=note)
+
+
+@case_group("convergence", [
+    ("convergence.cutting_radius_halving", "Blade force change between the two finest disc radii (ladder of case 4's cut)"),
+])
+def radius_ladder(ctx: Context) -> dict[str, Measured]:
+    # a smaller box than case 4's, so that the finest rung stays affordable
+    L, H, d = (0.6, 0.12, 0.05) if ctx.quick else (0.7, 0.14, 0.06)
+    speed = 0.2
+    radii = [0.008 / 2 ** k for k in range(2 if ctx.quick else 3)]
+    forces = []
+    for r in radii:
+        bed = settled_bed(ctx, radius_m=r, length_m=L, fill_height_m=H)
+        res = blade_cut(bed, d, speed, 3.6 * d, zone_m=2.0 * d)
+        forces.append(steady_force(res["travel"], res["force"], d))
+    run = {"quantity": "steady blade force per metre (case 4 set-up, window 1.5 d to 3.5 d)",
+           "depth_m": d, "bed_m": [L, H], "radii_m": radii, "speed_m_s": speed,
+           "depth_in_diameters": [round(d / (2 * r), 2) for r in radii]}
+    m = _measure(radii, forces, run, "steady blade force [N/m]", ctx.fig_dir / "convergence_radius.png",
+                 "Blade force as the disc radius halves")
+    return {"convergence.cutting_radius_halving": m}
+
+
+@case_group("convergence", [
+    ("convergence.scaling_study", "Bench cutting resistance change between the two finest rungs of coupling.studies.scaling"),
+])
+def scaling_study(ctx: Context) -> dict[str, Measured]:
+    csv = Path(ctx.options.get("scaling_csv") or REPO / "runs" / "scaling" / "scaling.csv")
+    if not csv.is_file():
+        raise FileNotFoundError(f"{csv} not found: run `python -m coupling.scaling configs/scaling.yaml` "
+                                "or pass --scaling-csv")
+    radii, forces, run = from_scaling_csv(csv)
+    run["quantity"] = "mean_cutting_resistance_N of the bench cut over each rung's window (coupling.studies.scaling)"
+    m = _measure(radii, forces, run, "mean cutting resistance [N]", ctx.fig_dir / "convergence_scaling.png",
+                 "Bench cutting resistance per rung of the scaling study")
+    return {"convergence.scaling_study": m}
