@@ -26,7 +26,6 @@ written last, ``summary.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import signal
 import sys
@@ -39,7 +38,7 @@ from coupling.core.outputs import RunOutputs
 from coupling.core.schedule import check_schedule
 from coupling.core.session import CoupledSession, StopFlag
 from coupling.io import checkpoint as ckpt
-from coupling.io.run_folder import RunFolder, earlier_run
+from coupling.io.run_folder import RunFolder, earlier_run, read_summary
 
 log = logging.getLogger("coupling.run")
 
@@ -194,20 +193,6 @@ def _main(args, stop: _Stop, t_start: float) -> int:
         raise
     finally:
         folder.release()
-
-
-def read_summary(out: Path) -> dict | None:
-    """``out/summary.json`` as a dict; None if absent, or unreadable (said so: the run counts as
-    unfinished)."""
-    p = Path(out) / "summary.json"
-    if not p.is_file():
-        return None
-    try:
-        d = json.loads(p.read_text())
-    except (OSError, ValueError) as exc:
-        log.warning("%s is unreadable (%s); the run counts as unfinished", p, exc)
-        return None
-    return d if isinstance(d, dict) else None
 
 
 def _setup_logging(quiet: bool) -> None:

@@ -115,7 +115,7 @@ def test_bed_is_cached_and_reused(smoke_run, cache, tmp_path):
     with np.load(smoke_run / "bed_initial.npz") as a, np.load(out / "bed_initial.npz") as b:
         assert np.array_equal(a["x_m"], b["x_m"])
     # every bed parameter is part of the cache key; a run setting is not
-    from coupling.core.bed import place_bed
+    from coupling.core.bed_spec import place_bed
     from coupling.core.config import load_config
 
     def key(*sets):

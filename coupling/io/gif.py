@@ -308,8 +308,6 @@ def render_gif(run_dir: str | Path, *, fps: int | None = None, width_px: int | N
 
     ``fps`` and ``width_px`` default to the run's (``gif_frames/meta.json``). Raises
     FileNotFoundError naming the folder when it holds no frame."""
-    from PIL import Image
-
     frames_dir = Path(run_dir) / FRAMES_DIR
     paths = frame_paths(frames_dir)
     if not paths or not (frames_dir / STATIC).is_file():

@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import errno
+import json
 import fcntl
 import logging
 import os
@@ -195,3 +196,18 @@ def _lock(path: Path) -> int:
         os.pwrite(fd, f"{os.getpid()} {socket.gethostname()} "
                       f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n".encode(), 0)
         return fd
+
+
+def read_summary(run_dir) -> dict | None:
+    """``run_dir/summary.json`` as a dict; None when it is missing, or unreadable (logged with its
+    path: the run then counts as unfinished).  ``coupling.run`` writes it last and atomically, so a
+    folder holding a readable one is a complete run."""
+    p = Path(run_dir) / "summary.json"
+    if not p.is_file():
+        return None
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        log.warning("%s is unreadable (%s); the run counts as unfinished", p, exc)
+        return None
+    return data if isinstance(data, dict) else None

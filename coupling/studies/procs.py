@@ -6,14 +6,16 @@ diverged, timed out) is recorded with its error while the others still run.
 
 - :func:`run_child` runs one command, its console output to a log, and returns a
   :class:`ChildResult` (exit status, wall time, peak resident memory of the process tree);
-- :func:`read_summary`, :func:`is_complete` and :func:`failure_reason` read the run folder it left;
+- :func:`is_complete` and :func:`failure_reason` judge the run folder it left (its ``summary.json``
+  read by ``coupling.io.run_folder.read_summary``, re-exported here);
+- :func:`finite_number` reads a summary value or a CSV cell;
 - :func:`child_env` is the environment of a child run (thread caps);
 - :class:`StopOnSignal` turns SIGINT/SIGTERM into KeyboardInterrupt so that the running child is
   ended with its parent; :func:`kill_live_children` ends every child still running (worker exit).
 """
 from __future__ import annotations
 
-import json
+import math
 import os
 import signal
 import subprocess
@@ -23,24 +25,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from coupling.io.run_folder import read_summary  # noqa: F401  (the studies read run folders through it)
+
 
 def expand_command(command: Sequence[str]) -> list[str]:
     """The run command with ``{python}`` replaced by this interpreter."""
     return [part.replace("{python}", sys.executable) for part in command]
 
 
-def read_summary(run_dir: Path) -> dict | None:
-    """The run's ``summary.json`` as a dict, or None when it is missing or unreadable.
-
-    ``coupling.run`` writes it last and atomically, so a folder holding a readable one is a
-    complete run (ARCHITECTURE.md, section "coupling").
-    """
-    try:
-        with open(Path(run_dir) / "summary.json", encoding="utf-8") as fh:
-            data = json.load(fh)
-    except (OSError, ValueError):
+def finite_number(x: Any) -> float | None:
+    """A finite number from a value or a CSV cell (so study figures redraw from their CSV), else None."""
+    if isinstance(x, bool) or x is None:
         return None
-    return data if isinstance(data, dict) else None
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
 
 
 def is_complete(summary: dict | None) -> bool:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from coupling.io.files import atomic_savefig
+from coupling.studies.procs import finite_number as num
 
 MiB = 2.0 ** 20   # bytes in a mebibyte (the unit of the peak_rss_MiB column)
 
@@ -39,15 +40,6 @@ def fit_line(x: Sequence[float], y: Sequence[float]) -> tuple[float, float]:
     return float(b), float(a)
 
 
-def num(x: Any) -> float | None:
-    """A finite number from a value or a CSV cell (so plots redraw from scaling.csv), else None."""
-    if isinstance(x, bool) or x is None:
-        return None
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def analyse(rows: Sequence[dict], fit_min_n_discs: int = 0) -> dict:

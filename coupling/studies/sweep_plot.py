@@ -2,11 +2,11 @@
 (``sweep.png``), from the rows of ``sweep.csv``."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, Sequence
 
 from coupling.io.files import atomic_savefig
+from coupling.studies.procs import finite_number as as_float
 from coupling.studies.sweep_design import Sweep
 
 
@@ -14,15 +14,6 @@ from coupling.studies.sweep_design import Sweep
 # Main-effects plot
 # ----------------------------------------------------------------------------------------------
 
-def as_float(x: Any) -> float | None:
-    """A finite number from a value or a CSV cell, else None."""
-    if isinstance(x, bool) or x is None:
-        return None
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def main_effects(rows: Sequence[dict], factor: str, response: str,
