@@ -27,16 +27,15 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
 from coupling.core.config import ConfigError, interval_warnings, load_config, mechanism_dict, physics_digest
 from coupling.core.outputs import RunOutputs
 from coupling.core.schedule import check_schedule
-from coupling.core.session import CoupledSession, StopFlag
+from coupling.core.session import CoupledSession
+from coupling.core.stop import StopOnSignal
 from coupling.io import checkpoint as ckpt
 from coupling.io.run_folder import RunFolder, earlier_run, read_summary
 
@@ -80,34 +79,6 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-class _Stop(StopFlag):
-    """SIGINT and SIGTERM while a run is in the process.  Inside the row loop (``at_row_end``) a
-    first signal asks the loop to stop at the end of the row, where it writes a checkpoint;
-    elsewhere, or at a second signal, it interrupts at once (KeyboardInterrupt)."""
-
-    def __init__(self):
-        super().__init__()
-        self._prev: dict = {}
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._prev[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, prev in self._prev.items():
-            signal.signal(sig, prev)
-        return False
-
-    def _handle(self, signum, frame):
-        first = self.signum is None
-        self.signum = signum
-        if first and self.at_row_end:
-            return
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-
 def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     try:
@@ -122,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     _setup_logging(args.quiet)
-    with _Stop() as stop:
+    with StopOnSignal() as stop:
         try:
             return _main(args, stop, t_start)
         except KeyboardInterrupt:
@@ -145,7 +116,7 @@ def _load(args):
     return cfg, cfg_dir, model, mech_raw
 
 
-def _main(args, stop: _Stop, t_start: float) -> int:
+def _main(args, stop: StopOnSignal, t_start: float) -> int:
     try:
         cfg, cfg_dir, model, mech_raw = _load(args)
         for line in interval_warnings(cfg):

@@ -296,15 +296,21 @@ def model_from_dict(d: dict) -> FrontEndModel:
     return model
 
 
-def load_model(path: str | Path) -> FrontEndModel:
-    """Read a YAML config. A file with a top-level `mechanism:` key (a coupled-run config) is accepted."""
+def read_config_mapping(path: str | Path) -> dict:
+    """A mechanism config file as a mapping; a file with a top-level `mechanism:` key (a coupled-run
+    config) gives that section."""
     with open(path) as fh:
         d = yaml.safe_load(fh)
     if not isinstance(d, dict):
         raise ConfigError(f"{path}: top level must be a mapping")
     if "mechanism" in d and "geometry" not in d:
         d = d["mechanism"]
-    return model_from_dict(d)
+    return d
+
+
+def load_model(path: str | Path) -> FrontEndModel:
+    """Read a YAML config (:func:`read_config_mapping`)."""
+    return model_from_dict(read_config_mapping(path))
 
 
 def replace_cfg(model: FrontEndModel, **sections) -> FrontEndModel:

@@ -52,10 +52,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
-import yaml
 
 from .dynamics import boom_statics
-from .model import ConfigError, FrontEndModel
+from .model import ConfigError, FrontEndModel, read_config_mapping
 from .motors import Winch
 from .physical_config import PhysicalCfg, validate_physical
 from .rigid import ZERO_WRENCH, Pose, Wrench, rotate
@@ -448,10 +447,4 @@ def physical_model_from_dict(d: dict) -> PhysicalModel:
 def load_physical_model(path: str | Path) -> PhysicalModel:
     """Read a YAML mechanism config with a `physical` section (a top-level `mechanism:` key, as in a
     coupled-run config, is accepted)."""
-    with open(path) as fh:
-        d = yaml.safe_load(fh)
-    if not isinstance(d, dict):
-        raise ConfigError(f"{path}: top level must be a mapping")
-    if "mechanism" in d and "geometry" not in d:
-        d = d["mechanism"]
-    return physical_model_from_dict(d)
+    return physical_model_from_dict(read_config_mapping(path))

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -20,6 +19,7 @@ from coupling.core.config import ConfigError, physics_digest
 from coupling.core.result import RunResult, Timings
 from coupling.core.outputs import RunOutputs
 from coupling.core.world import World, build_world
+from coupling.core.stop import StopOnSignal
 from coupling.io import checkpoint as ckpt
 from coupling.io.gif import render_gif
 from coupling.io.recorder import Recorder
@@ -27,37 +27,17 @@ from mechanism import Pose
 
 log = logging.getLogger("coupling.run")
 
-EXIT_SIGNAL = 128        # + the signal number: 130 SIGINT, 143 SIGTERM
-
-
-class StopFlag:
-    """A stop request by SIGINT or SIGTERM (``signum``; the CLI installs the handlers).  While
-    ``at_row_end`` the row loop stops at the end of the row, where it writes a checkpoint."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self.at_row_end = False
-
-    @property
-    def name(self) -> str:
-        return signal.Signals(self.signum).name if self.signum else "KeyboardInterrupt"
-
-    @property
-    def exit_code(self) -> int:
-        return EXIT_SIGNAL + int(self.signum or signal.SIGINT)
-
-
 class CoupledSession:
     """A coupled run of ``cfg`` (its folder ``cfg_dir``) with the mechanism ``model`` (from the
     mapping ``mech_raw``) into ``outputs``."""
 
     def __init__(self, cfg, cfg_dir, model, mech_raw: dict, outputs: RunOutputs, *, quiet=False,
-                 t_start: float | None = None, stop: StopFlag | None = None):
+                 t_start: float | None = None, stop: StopOnSignal | None = None):
         self.cfg, self.cfg_dir, self.model, self.mech_raw = cfg, cfg_dir, model, mech_raw
         self.outputs = outputs
         self.quiet = quiet
         self.t_start = time.perf_counter() if t_start is None else t_start
-        self.stop = stop if stop is not None else StopFlag()   # (no handlers: never set)
+        self.stop = stop if stop is not None else StopOnSignal()   # (not entered: never set)
         self.world: World | None = None          # set up by execute
         self.rec = Recorder()
         self.timings = Timings()

@@ -10,8 +10,7 @@ diverged, timed out) is recorded with its error while the others still run.
   read by ``coupling.io.run_folder.read_summary``, re-exported here);
 - :func:`finite_number` reads a summary value or a CSV cell;
 - :func:`child_env` is the environment of a child run (thread caps);
-- :class:`StopOnSignal` turns SIGINT/SIGTERM into KeyboardInterrupt so that the running child is
-  ended with its parent; :func:`kill_live_children` ends every child still running (worker exit).
+- :func:`kill_live_children` ends every child still running (worker exit).
 """
 from __future__ import annotations
 
@@ -228,37 +227,3 @@ def child_env(threads: int | None = None) -> dict:
 
 
 
-class StopOnSignal:
-    """``with StopOnSignal() as stop:`` SIGINT and SIGTERM (Ctrl-C, kill, a batch system's stop)
-    unwind as KeyboardInterrupt, so the running child's process group is ended too instead of
-    being left without its parent; ``stop.exit_code`` is then 128 + the signal (130, 143).  The
-    previous handlers are put back on exit (``main`` may be called from a test process)."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self.prev: dict = {}
-
-    def _raise(self, signum, frame):
-        self.signum = signum
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    def __enter__(self):
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self.prev[sig] = signal.signal(sig, self._raise)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, prev in self.prev.items():
-            signal.signal(sig, prev)
-        return False
-
-    @property
-    def name(self) -> str:
-        return signal.Signals(self.signum).name if self.signum else "KeyboardInterrupt"
-
-    @property
-    def exit_code(self) -> int:
-        return 128 + int(self.signum or signal.SIGINT)

@@ -27,7 +27,8 @@ from pydantic import Field, model_validator
 
 from coupling.io.files import atomic_write_csv, atomic_write_json
 from coupling.io.run_folder import earlier_run
-from coupling.studies.procs import (ChildResult, StopOnSignal, child_env, expand_command, failure_reason,
+from coupling.core.stop import StopOnSignal
+from coupling.studies.procs import (ChildResult, child_env, expand_command, failure_reason,
                                     is_complete, read_summary, run_child)
 from coupling.studies.scaling_report import MiB, analyse, num, plot_scaling
 from coupling.studies.study_config import (DEFAULT_RUN_COMMAND, EXIT_BAD_CONFIG, ConfigError, SetValue,

@@ -46,7 +46,8 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from coupling.io.files import atomic_write_csv
 from coupling.io.run_folder import earlier_run
-from coupling.studies.procs import (StopOnSignal, child_env, expand_command, failure_reason, is_complete,
+from coupling.core.stop import StopOnSignal
+from coupling.studies.procs import (child_env, expand_command, failure_reason, is_complete,
                                     kill_live_children, read_summary, run_child)
 from coupling.studies.study_config import EXIT_BAD_CONFIG, ConfigError, lookup, set_args
 from coupling.studies.sweep_design import Point, Sweep, load_sweep
