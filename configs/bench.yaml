@@ -1,48 +1,62 @@
 # Acceptance run: python -m coupling.run configs/bench.yaml --gif
-# ~16k discs of r = 30 mm, 2.5 s of the drag (prescribed rope speeds, the paper's mode): the teeth
-# reach the bed ~0.4 s in and cut ~0.5 m deep by the end, the bank holding less than the bucket's
-# weight (ropes stay taut). Sized to finish in under 5 minutes on 2 otherwise idle CPU cores,
-# including JIT and the first bed generation (docs/COUPLING.md gives measured figures).
+# The physical dig (issue 14): the bucket hangs on elastic, tension-only hoist and drag ropes reeled by
+# Ward-Leonard winch drives (mechanism/physical.py); nothing holds its pitch or its path. The hoist pays
+# out, the bucket lands on its heel and tips onto its floor; the drag hauls it into ~16k discs of
+# r = 30 mm, the hoist paying out faster than the drag pulls its rope out so that the bucket's weight
+# rests on the bank. Penetration, pitch, fill, rope tensions and any stall are predictions.
+# The prescribed cut of the first version is configs/bench_prescribed.yaml.
+# Sized to finish in under 5 minutes on 2 otherwise idle CPU cores, including JIT and the first bed
+# generation (docs/COUPLING.md gives measured figures).
 run:
   duration_s: 2.5
   output_interval_s: 0.02
   seed: 7
 mechanism:
-  config: marion7620.yaml          # the front end, referenced (not copied); relative to this folder
+  config: marion7620_physical.yaml   # a `physical` section: the physical front end (relative to this folder)
   overrides:
-    integration.method: projection # loop closed exactly at every substep (RK45 per substep is wasted work)
-    prescribed.alpha5_rad_s2: 0.0  # hold the rigging attitude (Table 1's 0.05 rad/s^2 spins it ~10 rad in 20 s)
-drive:
-  drag_speed_m_s: 1.2              # haul-in at t = 0 (then Table 1's acceleration); cf. 1.32 m/s loaded (Wardeh 2018)
-  hoist_speed_m_s: 0.6             # pay-out: the tooth tip sinks ~0.25 m/s at first, ~0.6 m in 2.5 s
+    physical.initial.com_m: [55.0, -6.0]   # [E] hanging at rest 6 m below the tub, 22 m inside the boom point
+    physical.dump_rope: null               # the simplified dump link rides the hoist line and would hold the lip off
+                                           # the bank while the hoist is slack (docs/COUPLING.md, "Physical dig")
 bucket:
-  angle_offset_deg: 15.0           # lip pitched 15 deg down in the rigging frame: the path sinks at ~11 deg, so the heel clears the cut
+  angle_offset_deg: 0.0              # the physical bucket frame has its floor along x
 bed:
   disc_radius_m: 0.03
   radius_spread: 0.1
-  solid_density_kg_m3: 2200.0      # 2-D packing ~0.84 -> bulk ~1.85 t/m^3 (overburden bank 1.6-2.0)
+  solid_density_kg_m3: 2200.0        # 2-D packing ~0.84 -> bulk ~1.85 t/m^3 (overburden bank 1.6-2.0)
   length_m: 17.0
   depth_m: 3.2
-  behind_teeth_m: 5.6              # bucket body behind the tooth tip plus a margin
-  surface_gap_m: 0.06             # the settled surface lands within a few cm of where it is aimed
+  behind_teeth_m: 5.6                # bucket body behind the tooth tip plus a margin
+  surface_gap_m: 0.06                # the heel (lowest point of the hanging bucket) clears the settled bed
   headroom_m: 6.0
 dem:
-  k_n_N_m: 5.0e7                   # mean overlap ~0.8 % of r at the floor of the 3.2 m bed (docs/COUPLING.md)
+  k_n_N_m: 5.0e7                     # mean overlap ~0.8 % of r at the floor of the 3.2 m bed (docs/COUPLING.md)
   restitution: 0.3
   friction: 0.5
   k_t_ratio: 0.2857142857142857
   rolling_friction: 0.05
-  dt_fraction: 0.05                # 1/20 of the contact duration
+  dt_fraction: 0.05                  # 1/20 of the contact duration
 coupling:
   exchange_every: 1
   overhead_probe_substeps: 200
 output:
   plots: true
   vtk_interval_s: 1.0
-  gif: false                       # --gif turns it on
+  gif: false                         # --gif turns it on
   gif_fps: 12
   gif_every_s: 0.05
   gif_width_px: 640
   gif_colour: speed
 checkpoint:
   interval_s: 1.0
+schedule:
+  phases:                            # winch commands in [-1, 1], + hauls in (mechanism/motors.py: Ward-Leonard)
+    - name: lower                    # hoist pays out (1.25 m/s at no pull): the bucket lands on its heel, tips onto its floor
+      start_time_s: 0.0
+      ramp_s: 0.1
+      hoist_command: -0.5
+      drag_command: 0.1
+    - name: dig                      # drag hauls in (1.98 m/s at no pull); the hoist pays out faster than the drag pulls it
+      start_time_s: 0.4
+      ramp_s: 0.3
+      drag_command: 0.9
+      hoist_command: -0.7

@@ -1,4 +1,4 @@
-# Dig, lift and carry: the bench cut (configs/bench.yaml, same bed, same drive) followed by the
+# Dig, lift and carry: the bench cut (configs/bench_prescribed.yaml, same bed, same drive) followed by the
 # operating cycle's next step, for validation case coupled.carry_support (python -m coupling.validate).
 # 3.2 s of drag, then the hoist hauls in at 1.2 m/s with the drag held while the rigging tilts the
 # bucket back (lip up) by ~26 deg, so that the payload stays in as the bucket breaks out; from 4.5 s

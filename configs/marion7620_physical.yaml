@@ -98,15 +98,19 @@ run:
 # Bucket frame: x along the floor toward the heel (away from the machine), y up; the same points as
 # the paper model's R5-frame figures above at theta5 = 45 deg (p_bucket = R(45 deg) (p_R5 + (0, 2))).
 physical:
-  dt_s: 1.0e-4                  # the DEM substep this model is checked for (stable bound 4.0e-4 s with the dump rope, the stiffest link)
+  dt_s: 1.0e-4                  # the DEM substep this model is checked for (stable bound 4.4e-4 s with the dump rope, the stiffest link; 2.9e-3 s without)
   stability_fraction: 0.2       # dt <= 0.2 x the symplectic-Euler limit (mechanism/ropes.py)
   body:
     mass_kg: 24000.0            # [E] empty bucket + rigging, as bucket.mass_kg above ([R] 24-44 t payload extra when full)
     inertia_kg_m2: 110000.0     # [E] as bucket.inertia_kg_m2 above (radius of gyration ~2.1 m)
-    com_local_m: [1.768, 0.354] # [E] bucket.com_local_m above, in the bucket frame
+    com_local_m: [0.4, 0.0]     # [E] empty bucket + chains: over the middle of the floor (floor at y = -0.94 m,
+                                # tooth tip at bucket.teeth_local_m, heel at x = 2.3 m for coupling's default section)
     bounding_radius_m: 6.5      # [E] rigging + bucket lie within 6.5 m of the COM (hoist hitch at 5.4 m)
-    hoist_hitch_local_m: [2.828, 5.657]   # [E] R5-frame (6, 0): end of the 6 m rigging above
-    drag_hitch_local_m: [-1.414, 1.414]   # [E] R5-frame (0, 0): drag chains' hitch at the bucket front
+    hoist_hitch_local_m: [1.0, 5.5]       # [E] apex of the hoist chains / spreader, above and just behind the COM
+                                          # (trunnions behind the COM: on the hoist alone the mouth tips down, to dump)
+    drag_hitch_local_m: [-1.9, 0.9]       # [E] drag chains' hitch on the cheek plates ahead of the arch, 1.84 m above the floor:
+                                          # the drag pull's moment about the tooth tip (~1.8 T m, nose down) against the weight's
+                                          # (~2.6 W m, heel down) sets the attack; lower hitches skim (docs/COUPLING.md)
   hoist_rope:                   # two ~75 mm ropes ([R] two 70-90 mm ropes)
     EA_N: 5.1e+8                 # [R] k of order 1e6-1e7 N/m over 150-200 m: k = EA/L = 3.4e6 N/m at 150 m;
                                 # [E] 2 ropes x 0.58 (fill) x pi/4 x (0.075 m)^2 x 100 GPa (wire-rope modulus)
@@ -121,9 +125,9 @@ physical:
   dump_rope:                    # optional; delete the section to run without it
     EA_N: 2.0e+8                 # [E] one ~64 mm rope
     damping_time_s: 0.015       # [E]
-    length_m: 8.4               # [E] just slack at the hanging attitude (8.35 m apart there): it tightens when the bucket tips nose-down
+    length_m: 7.80              # [E] just slack hanging at initial.com_m (7.767 m apart there): taut once the lip drops a few deg
     hoist_offset_m: 2.5         # [E] dump block hung ~2.5 m above the hoist hitch
-    lip_local_m: [-1.8, 1.6]    # [E] the arch over the lip, front top of the bucket
+    lip_local_m: [-1.6, 0.8]    # [E] the arch over the mouth, front top of the bucket
   hoist_winch:
     model: ward_leonard         # as motors.hoist above
     no_load_speed_m_s: 2.5      # [E]
@@ -135,4 +139,4 @@ physical:
     stall_pull_N: 1.4e+6         # [E]
     equivalent_mass_kg: 20000.0 # [E]
   initial:
-    com_m: [60.0, 4.0]          # [E] the bucket hangs at rest ~6 m above the bank, 17 m inside the boom point
+    com_m: [45.0, -3.0]         # [E] hanging at rest 3 m below the tub, 32 m inside the boom point (lip 21.8 deg up)

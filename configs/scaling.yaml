@@ -2,13 +2,13 @@
 # radii, each rung in a fresh process.
 #   python -m coupling.scaling configs/scaling.yaml [--out DIR] [--rungs 0,1] [--arch cuda]
 # Writes runs/scaling/scaling.csv, scaling.png and summary.json (fitted cost exponent).
-base_config: bench.yaml             # relative to this file's folder
+base_config: bench_prescribed.yaml  # relative to this file's folder: the prescribed cut (configs/bench.yaml is the physical dig)
 keys:                               # where the study's values go in the coupled run's config
   disc_radius: bed.disc_radius_m
   duration: run.duration_s
   arch: run.arch
 duration_s: 0.24                    # simulated window per rung [s]: the teeth reach the bed
-                                    # ~0.14 s in (configs/bench.yaml), the rest is cutting
+                                    # ~0.14 s in (configs/bench_prescribed.yaml), the rest is cutting
 timeout_s: 5400                     # a rung still running after this is killed, recorded as timeout
 set:                                # the same for every rung: timing, not pictures
   output.plots: false

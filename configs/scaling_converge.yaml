@@ -3,7 +3,7 @@
 #   python -m coupling.scaling configs/scaling_converge.yaml [--out DIR]
 # ~20 min on 2 cores with cached beds (the 263k rung is ~15 of them); configs/scaling.yaml is the
 # short-window ladder that times the cost per substep up to 1M discs.
-base_config: bench.yaml             # relative to this file's folder
+base_config: bench_prescribed.yaml  # relative to this file's folder: the prescribed cut (configs/bench.yaml is the physical dig)
 keys:
   disc_radius: bed.disc_radius_m
   duration: run.duration_s

@@ -11,7 +11,7 @@ mechanism:
     integration.method: projection
     prescribed.alpha5_rad_s2: 0.0  # hold the rigging attitude while digging
 drive:
-  drag_speed_m_s: 1.2              # haul-in, m/s (as configs/bench.yaml)
+  drag_speed_m_s: 1.2              # haul-in, m/s (as configs/bench_prescribed.yaml)
   hoist_speed_m_s: 0.9             # pay-out, m/s: the tooth tip sinks ~0.5 m/s (coarse discs fill only a deep cut)
 schedule:
   phases:

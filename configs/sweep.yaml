@@ -2,12 +2,12 @@
 # paper's Section 7 recommendations: drag and hoist speeds, cutting depth, bucket attitude.
 #   python -m coupling.sweep configs/sweep.yaml                       # local cluster, 2 workers
 #   python -m coupling.sweep configs/sweep.yaml --scheduler tcp://host:8786   # a running cluster
-# Every design point is one `python -m coupling.run bench.yaml --set key=level ...` in
+# Every design point is one `python -m coupling.run bench_prescribed.yaml --set key=level ...` in
 # runs/sweep/runs/<run_id>/; results in runs/sweep/sweep.csv and sweep.png. See docs/SWEEPS.md.
-base_config: bench.yaml             # relative to this file's folder
+base_config: bench_prescribed.yaml  # relative to this file's folder: the prescribed cut (configs/bench.yaml is the physical dig)
 design:
   kind: factorial                   # 2^4 = 16 runs
-  factors:                          # key paths of the coupled run's config (configs/bench.yaml)
+  factors:                          # key paths of the coupled run's config (configs/bench_prescribed.yaml)
     drive.drag_speed_m_s: [0.6, 1.0]                 # drag haul-in speed at t = 0 [m/s]
     drive.hoist_speed_m_s: [0.2, 0.5]                # hoist pay-out speed at t = 0 [m/s]
     bed.surface_gap_m: [-0.2, 0.05]                  # < 0: teeth start this far below the surface [m]

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from coupling.core.config import ConfigError, interval_warnings, load_config, mechanism_dict, physics_digest
+from coupling.core.world import front_end_model
 from coupling.core.outputs import RunOutputs
 from coupling.core.schedule import check_schedule
 from coupling.core.session import CoupledSession
@@ -107,11 +108,7 @@ def _load(args):
             + ([f"run.replicates={args.replicates}"] if args.replicates is not None else []))
     cfg, cfg_dir = load_config(args.config, sets)
     mech_raw = mechanism_dict(cfg, cfg_dir)
-    import mechanism as mech
-    try:
-        model = mech.model_from_dict(mech_raw)
-    except (ValueError, TypeError) as exc:        # mech.ConfigError is a ValueError
-        raise ConfigError([f"mechanism ({cfg.mechanism.config}): {exc}"]) from None
+    model = front_end_model(cfg, mech_raw)
     check_schedule(cfg, model)
     return cfg, cfg_dir, model, mech_raw
 

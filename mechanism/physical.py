@@ -420,6 +420,27 @@ class PhysicalModel:
             out.append(0.5 * (lo + hi))
         return out[0], out[1]
 
+    def rope_points(self, state: PhysicalState) -> dict:
+        """The straight spans for drawing, world frame (m): name -> ((x0, y0), (x1, y1)): hoist from
+        its tangent point on the sheave, T = H - l e4 (l the tangent length), to the hoist hitch H;
+        drag from the fairlead F to the drag hitch D; dump (if configured) from the hoist-side point
+        P to the lip point (module docstring)."""
+        (_, _, _, hlx, hly, dlx, dly, bx, by, r3, thL, fx, fy, *_rest, dump) = self._k()
+        c, sn = math.cos(state.pitch_rad), math.sin(state.pitch_rad)
+        xc, yc = state.com_x_m, state.com_y_m
+        hx, hy = xc + c * hlx - sn * hly, yc + sn * hlx + c * hly
+        dx, dy = xc + c * dlx - sn * dly, yc + sn * dlx + c * dly
+        _, ex, ey, _ = hoist_span(bx, by, r3, thL, hx, hy)
+        l = math.sqrt((hx - bx) ** 2 + (hy - by) ** 2 - r3 * r3)        # tangent length (m)
+        out = {"hoist": ((hx - l * ex, hy - l * ey), (hx, hy)), "drag": ((fx, fy), (dx, dy))}
+        if dump is not None:
+            a, llx, lly = dump[3], dump[4], dump[5]
+            fbx, fby = bx - hx, by - hy
+            n = math.hypot(fbx, fby)
+            out["dump"] = ((hx + a * fbx / n, hy + a * fby / n),
+                           (xc + c * llx - sn * lly, yc + sn * llx + c * lly))
+        return out
+
     def stable_dt_s(self) -> float:
         """The stable step bound (s) of the module docstring."""
         return self.dt_max_s

@@ -47,7 +47,8 @@ def test_schedule_parses_in_si_units():
     (dict(LIFT, ramp_s=0.0), "schedule.phases.0.ramp_s", "0.0 < value"),
     (dict(LIFT, start_fill_factor=0.3), "schedule.phases.0", "exactly one of start_time_s"),
     ({k: v for k, v in LIFT.items() if k != "start_time_s"}, "schedule.phases.0", "exactly one of"),
-    (dict(name="x", start_time_s=1.0), "schedule.phases.0", "at least one of hoist_speed_m_s"),
+    (dict(name="x", start_time_s=1.0), "schedule.phases.0", "at least one target: hoist_speed_m_s"),
+    (dict(LIFT, drag_command=0.5), "schedule.phases.0", "give one kind"),
     (dict(LIFT, hoist_speed=1.0), "schedule.phases.0.hoist_speed", "unknown key"),
     (dict(LIFT, start_time_s=-1.0), "schedule.phases.0.start_time_s", "0.0 <= value"),
 ])

@@ -138,10 +138,10 @@ def independent_loads(cfg, st, wrench):
 
 
 # ------------------------------------------------------------------ statics
-LOAD = mech.Wrench(3.0e4, -2.0e4, 1.5e4, about_m=(58.0, 3.0))      # any load, about any point
+LOAD = mech.Wrench(3.0e4, -2.0e4, 1.5e4, about_m=(43.0, -4.0))      # any load, about any point
 
 
-@pytest.mark.parametrize("dump_length_m, wrench", [(None, LOAD), (8.4, mech.ZERO_WRENCH), (7.0, LOAD)])
+@pytest.mark.parametrize("dump_length_m, wrench", [(None, LOAD), (7.85, mech.ZERO_WRENCH), (6.4, LOAD)])
 def test_hanging_at_rest_satisfies_the_three_equilibrium_equations(dump_length_m, wrench):
     """No dump rope; a dump rope slack at rest; one taut at rest (it shares the load)."""
     cfg = variant(dump_rope=None) if dump_length_m is None else variant(dump_rope={"length_m": dump_length_m})
@@ -155,9 +155,9 @@ def test_hanging_at_rest_satisfies_the_three_equilibrium_equations(dump_length_m
     assert T["hoist"] > 0.3 * W and T["drag"] > 0.05 * W
     assert row["hoist_tension_N"] == pytest.approx(T["hoist"], rel=1e-6)
     assert row["drag_tension_N"] == pytest.approx(T["drag"], rel=1e-6)
-    if dump_length_m == 7.0:
+    if dump_length_m == 6.4:
         assert T["dump"] > 0.05 * W and row["dump_slack"] == 0
-    elif dump_length_m == 8.4:
+    elif dump_length_m == 7.85:
         assert T["dump"] == 0.0 and row["dump_slack"] == 1
     # and it stays there: one second of steps with the drives holding
     u = m.holding_commands(st)
@@ -171,11 +171,11 @@ def test_hanging_at_rest_satisfies_the_three_equilibrium_equations(dump_length_m
 def test_the_dynamic_balance_has_no_holding_torque():
     """Mid-run (ropes moving, damping acting), the body's accelerations are the independent
     resultant over m and I: nothing but the ropes, the weight and the load turns the bucket."""
-    cfg = variant(dump_rope={"length_m": 7.0})
+    cfg = variant(dump_rope={"length_m": 6.4})
     m = phys.physical_model_from_dict(cfg)
     s = m.hanging_state()
     u = m.holding_commands(s)
-    wrench = mech.Wrench(-5.0e4, 1.0e4, 2.0e4, about_m=(57.0, 2.0))
+    wrench = mech.Wrench(-5.0e4, 1.0e4, 2.0e4, about_m=(42.0, -5.0))
     for _ in range(1500):
         s, _ = m.step(s, wrench, 2e-4, (u[0] - 0.2, u[1] + 0.3))
     row = m.row(s, wrench, (u[0] - 0.2, u[1] + 0.3))
@@ -184,7 +184,8 @@ def test_the_dynamic_balance_has_no_holding_torque():
     assert abs(s.omega_rad_s) > 1e-3 and min(T.values()) > 0.0         # a dynamic, all-taut state
     assert row["com_ax_m_s2"] == pytest.approx(F[0] / b["mass_kg"], rel=1e-6, abs=1e-6)
     assert row["com_ay_m_s2"] == pytest.approx(F[1] / b["mass_kg"], rel=1e-6, abs=1e-6)
-    assert row["alpha_rad_s2"] == pytest.approx(M / b["inertia_kg_m2"], rel=1e-6, abs=1e-7)
+    # abs: the central differences of the independent check carry ~1e-7 rad/s^2 of round-off (0.02 N m)
+    assert row["alpha_rad_s2"] == pytest.approx(M / b["inertia_kg_m2"], rel=1e-6, abs=1e-6)
 
 
 # ------------------------------------------------------------------ ropes
@@ -300,11 +301,11 @@ def test_drag_never_stalls_when_the_stall_pull_is_well_above_the_resistance():
 
 # ------------------------------------------------------------------ energy
 def test_energy_ledger_closes_over_a_run_with_slack_dump_and_load():
-    cfg = variant(dump_rope={"length_m": 8.0})
+    cfg = variant(dump_rope={"length_m": 7.45})
     m = phys.physical_model_from_dict(cfg)
     s0 = m.hanging_state()
     uh, ud = m.holding_commands(s0)
-    wrench = mech.Wrench(4.0e4, 1.0e4, -3.0e4, about_m=(57.0, 2.0))
+    wrench = mech.Wrench(4.0e4, 1.0e4, -3.0e4, about_m=(42.0, -5.0))
     s, rows = s0, []
     for i in range(20000):                   # 4 s at 2e-4 s
         t = s.t_s
@@ -353,8 +354,12 @@ def test_pitch_changes_by_itself_when_the_drag_pulls_and_the_bucket_tips_when_it
     line), the hoist drive held at its hanging command: the drag pull and the bank's reaction turn
     the bucket (nothing holds its pitch), the dump rope tightens and keeps the lip up, and the pitch
     it settles at is the statics solution for that load.  Then the bank is gone and the drag pays
-    out: the dump rope goes slack and the bucket tips the other way."""
-    m = model_of()
+    out: the dump rope goes slack and the bucket tips the other way.  The rigging is one where the
+    simplified dump link can act (a far hoist hitch: the link's hoist-side point then does not move
+    with the lip), stated here rather than taken from the shipped config."""
+    m = model_of(body={"com_local_m": [1.768, 0.354], "hoist_hitch_local_m": [2.828, 5.657],
+                       "drag_hitch_local_m": [-1.414, 1.414]},
+                 dump_rope={"length_m": 8.4, "lip_local_m": [-1.8, 1.6]}, initial={"com_m": [60.0, 4.0]})
     s = m.hanging_state()
     uh, ud = m.holding_commands(s)
     phi0, T0 = s.pitch_rad, m.row(s)["drag_tension_N"]
@@ -363,7 +368,7 @@ def test_pitch_changes_by_itself_when_the_drag_pulls_and_the_bucket_tips_when_it
     n = np.array(m.front.fairlead_m) - np.array(m.world_point(s, m.cfg.body.drag_hitch_local_m))
     n /= np.linalg.norm(n)                    # along the drag rope, toward the fairlead
     dt, prev = 2e-4, 0.0
-    for i in range(int(3.0 / dt)):
+    for i in range(int(5.0 / dt)):          # 5 s: the drum has stopped against the bank
         P = np.array(m.world_point(s, teeth))
         d = float((P - P0) @ n)
         f = max(0.0, 2.0e7 * d + 2.0e6 * ((d - prev) / dt if i else 0.0))
@@ -468,8 +473,8 @@ def test_boom_forces_follow_from_the_rope_tension():
 
 
 @pytest.mark.parametrize("change, key", [
-    ({"body": {"drag_hitch_local_m": [2.828, 5.657]}}, "physical.body.drag_hitch_local_m"),     # coincident
-    ({"body": {"hoist_hitch_local_m": [2.8, 9.0]}}, "physical.body.hoist_hitch_local_m"),       # outside
+    ({"body": {"drag_hitch_local_m": [1.0, 5.5]}}, "physical.body.drag_hitch_local_m"),         # coincident
+    ({"body": {"hoist_hitch_local_m": [1.0, 9.0]}}, "physical.body.hoist_hitch_local_m"),       # outside
     ({"dump_rope": {"lip_local_m": [-9.0, 1.0]}}, "physical.dump_rope.lip_local_m"),            # outside
     ({"hoist_rope": {"EA_N": 0.0}}, "physical.hoist_rope.EA_N"),
     ({"drag_rope": {"EA_N": -5.8e8}}, "physical.drag_rope.EA_N"),
@@ -505,7 +510,7 @@ def test_step_cost_is_reported():
     m = phys.load_physical_model(CFG)
     s = m.hanging_state()
     u = m.holding_commands(s)
-    w = mech.Wrench(1.0e4, 0.0, 0.0, about_m=(58.0, 3.0))
+    w = mech.Wrench(1.0e4, 0.0, 0.0, about_m=(43.0, -4.0))
     for _ in range(2000):
         s, _ = m.step(s, w, 1e-4, u)
     n = 20000

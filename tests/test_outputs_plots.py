@@ -12,7 +12,9 @@ from coupling.io import plots
 from coupling.io.figures import fig07_bucket_trajectory_bed
 from coupling.io.files import read_csv
 from coupling.io.panels import rate
-from coupling.io.plots import FIGURES, MECHANISM_FIGURES, plot_run
+from coupling.io.plots import FIGURES, MECHANISM_FIGURES, PHYSICAL_ONLY, plot_run
+
+PAPER_FIGURES = [n for n in FIGURES if n not in PHYSICAL_ONLY]     # what a paper-model run draws
 from coupling.io.run_data import load_run
 from mechanism import plots as mech_plots
 from mechanism.model import GRAVITY_M_S2
@@ -75,7 +77,7 @@ def test_full_run_writes_every_figure(tmp_path, capsys):
         warnings.simplefilter("always")
         assert plots.main([str(run)]) == 0
     paths = [Path(p) for p in capsys.readouterr().out.split()]
-    assert sorted(p.name for p in paths) == sorted(f"{n}.png" for n in FIGURES)
+    assert sorted(p.name for p in paths) == sorted(f"{n}.png" for n in PAPER_FIGURES)
     for p in paths:
         assert p.parent == run / "plots" and is_drawn_png(p), p
     assert sorted(p.name for p in (run / "plots").iterdir()) == sorted(p.name for p in paths)
@@ -97,7 +99,7 @@ def test_mechanism_figures_are_the_mechanisms_own_and_fall_back(tmp_path, monkey
     with pytest.warns(RuntimeWarning, match="broken failed"):
         paths = plot_run(run)
     by_name = {p.stem: p for p in paths}
-    assert set(by_name) == set(FIGURES)
+    assert set(by_name) == set(PAPER_FIGURES)
     # the delegated figure is pixel for pixel the mechanism's; the failed one is drawn here instead
     a, b = (np.asarray(Image.open(p).convert("RGB")) for p in (own, by_name["fig04_closure_error"]))
     assert a.shape == b.shape and np.array_equal(a, b)
@@ -119,7 +121,7 @@ def test_missing_columns_skip_figures_without_crashing(tmp_path):
     names = {p.stem for p in paths}
     skipped = {"fig09_cutting_resistance", "fig14_payload_fill", "fig04_closure_error",
                "fig07_bucket_trajectory_bed", "winch_power"}
-    assert names == set(FIGURES) - skipped
+    assert names == set(PAPER_FIGURES) - skipped
     msgs = " | ".join(str(w.message) for w in rec)
     for s in skipped:
         assert f"skipping {s}" in msgs

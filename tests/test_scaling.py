@@ -211,13 +211,13 @@ def test_shipped_studies_halve_the_bench_radius_and_each_rung_is_a_valid_run(nam
 
     root = Path(__file__).resolve().parents[1] / "configs"
     study = load_study(root / name)
-    bench_r = yaml.safe_load((root / "bench.yaml").read_text())["bed"]["disc_radius_m"]
+    bench_r = yaml.safe_load((root / "bench_prescribed.yaml").read_text())["bed"]["disc_radius_m"]
     radii = [r.disc_radius_m for r in study.rungs]
     assert len(radii) == n_rungs
     assert radii == pytest.approx([bench_r / 2 ** k for k in range(n_rungs)])
     assert dict(study.rungs[0].overrides)["run.duration_s"] == window_s
     for rung in study.rungs:
-        cfg, _ = load_config(root / "bench.yaml", [f"{k}={study_config.format_value(v)}" for k, v in rung.overrides])
+        cfg, _ = load_config(root / "bench_prescribed.yaml", [f"{k}={study_config.format_value(v)}" for k, v in rung.overrides])
         assert cfg.bed.disc_radius_m == rung.disc_radius_m
         assert cfg.output.bed_energy is False and cfg.output.gif is False
 

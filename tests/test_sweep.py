@@ -308,8 +308,6 @@ def test_unknown_key_and_missing_base_are_errors(tmp_path):
         load_sweep(_write(tmp_path / "s3.yaml", dict(good, set={"a.x": 2})))
 
 
-@pytest.mark.skipif(not all((REPO / "configs" / n).is_file() for n in ("smoke.yaml", "bench.yaml")),
-                    reason="configs/smoke.yaml and configs/bench.yaml (issue 4) are not here yet")
 def test_shipped_sweep_configs_parse():
     for name in ("sweep.yaml", "sweep_smoke.yaml"):
         s = load_sweep(REPO / "configs" / name)

@@ -240,3 +240,53 @@ coupled.carry_support:
   rel_tol: 0.03
   unit: N
   why_tolerance: "3%: about a quarter of the payload's weight in the shipped carry runs (payload ~10 % of the 26-27 t hung), so a payload whose weight does not reach the ropes fails; discs lodged on the teeth or the outside of the shell hang on the bucket without being counted as payload (1-2 % of the hung weight, column outside_contact_kg)"
+
+# ---------------------------------------------------------------- 7. the physical dig (issue 14)
+physical.energy_ledger:
+  source: "Conservation of energy over the run, each term integrated step by step by the physical front end (mechanism/physical.py): W_hoist + W_drag = d(KE + PE of the bucket + rope strain + drum KE) + rope damping + work done on the bed - reeling term"
+  compare: value
+  rel_tol: 0.01
+  unit: J
+  why_tolerance: "the issue's 1 %; the ledger is first order in the step (4.6e-4 of the motor work at dt = 2e-4 s, tests/test_mech_physical.py), far finer at the DEM substep"
+physical.work_on_bed:
+  source: "The DEM's own count of the bucket's work on the discs (taichi_dem energy ledger: contact force times the bucket surface velocity, every substep), against the front end's -integral (F v + M omega) dt of the bed's wrench"
+  compare: value
+  rel_tol: 0.02
+  unit: J
+  why_tolerance: "two discretisations of one integral (the DEM evaluates the body's velocity at its own substep, the front end averages the step's start and end): they differ by O(dt)"
+physical.min_rope_tension:
+  source: "Tension-only ropes: a rope cannot push (issue 14); the rope law T = max(0, EA/L (s + eta s')) clips at zero (consistency check)"
+  compare: lower_bound
+  value: 0.0
+  unit: N
+  why_tolerance: "exact: any negative row is a bug"
+physical.pitch_change:
+  source: "Issue 14: with no holding torque the pitch follows from the moment balance of the ropes, the weight and the bed, so it must move by itself during the dig (a held pitch would give 0)"
+  compare: lower_bound
+  value: 1.0
+  unit: deg
+  why_tolerance: "1 deg: well above round-off, well below the 5-15 deg the bench turns through as it lands and bites"
+physical.hanging_statics:
+  source: "Static equilibrium of the hanging bucket (sum F = 0, sum M = 0), rebuilt independently from the geometry: hoist tangent point by a root solve on the sheave, rope directions, tensions from the 2x2 force balance; the model's solved pitch must zero the moment"
+  compare: upper_bound
+  value: 1.0e-6
+  unit: "(of W R)"
+  why_tolerance: "the issue's 1e-6 relative"
+physical.drag_pull_per_stall_pull:
+  source: "The drive cannot pull more than its stall pull in steady state (Ward-Leonard current limit, mechanism/motors.py); rope snatch can exceed it briefly"
+  compare: upper_bound
+  value: 1.1
+  unit: "-"
+  why_tolerance: "10 % for dynamic snatch over the current limit"
+physical.carry_angle:
+  source: "REFERENCES.md, dragline operation: an acceptable carry angle (bucket floor to horizontal, lip up) is about 15-25 deg (rigging practice); not tuned to"
+  compare: range
+  range: [15.0, 25.0]
+  unit: deg
+  why_tolerance: "the practice band itself"
+physical.fill_at_3_bucket_lengths:
+  source: "REFERENCES.md, dragline operation: large draglines usually fill within 2-3 bucket lengths of drag; compared as the fill factor (payload bank volume / struck capacity) after 3 bucket lengths, at least 0.8; not tuned to"
+  compare: lower_bound
+  value: 0.8
+  unit: "-"
+  why_tolerance: "a full bucket is fill factor ~0.9-1.0 (the Marion 8050 record: 0.95 bank m^3 per rated m^3); 0.8 allows for the 2-D section"

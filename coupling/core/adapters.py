@@ -1,13 +1,16 @@
-"""The adapters behind the ports: the real front end (``mechanism.Stepper``) and the real DEM
-(a ``taichi_dem`` simulation with its kinematic bucket body), and the fakes tests swap in
-(a scripted pose, a constant wrench)."""
+"""The adapters behind the ports: the real front ends (the paper's ``mechanism.Stepper``,
+:class:`FrontEnd`, and the physical ``mechanism.PhysicalModel``, :class:`PhysicalFrontEnd`), the real
+DEM (a ``taichi_dem`` simulation with its kinematic bucket body), and the fakes tests swap in (a
+scripted pose, a constant wrench)."""
 from __future__ import annotations
 
-from typing import Callable
+import math
+from typing import Callable, NamedTuple
 
 from mechanism import Pose, Wrench
 
 from coupling.core.bucket import TEETH
+from coupling.core.observables import paper_rope_lines
 from coupling.core.ports import BucketWrench
 
 _new = tuple.__new__         # a NamedTuple from a tuple without its __new__'s Python frame (hot path)
@@ -57,6 +60,11 @@ class FrontEnd:
         """Every mechanism column at the current state under ``wrench`` (no advance)."""
         return self.stepper.evaluate(self.state, wrench, self._acc)
 
+    def rope_lines(self) -> list[tuple]:
+        """(p0, p1, slack) world points (m) of the hoist rope, drag rope and rigging link; the
+        paper's ropes are rigid links, never slack."""
+        return [(a, b, False) for a, b in paper_rope_lines(self.stepper.model, self.pose())]
+
     def state_dict(self) -> dict:
         """The state's fields and ``accelerations`` (a list, or None)."""
         return {**self.state.to_dict(), "accelerations": None if self._acc is None else list(self._acc)}
@@ -65,6 +73,106 @@ class FrontEnd:
         d = dict(d)
         self.accelerations = d.pop("accelerations", None)
         self.state = self._mech.FrontEndState.from_dict(d)
+
+
+class CommandRamp(NamedTuple):
+    """Operator commands (u_hoist, u_drag), each in [-1, 1], changing linearly from ``start`` at
+    ``t0_s`` to ``target`` over ``ramp_s`` and then held (coupling.core.schedule)."""
+    t0_s: float
+    ramp_s: float
+    start: tuple[float, float]
+    target: tuple[float, float]
+
+    def at(self, t_s: float) -> tuple[float, float]:
+        f = (t_s - self.t0_s) / self.ramp_s
+        f = 0.0 if f < 0.0 else 1.0 if f > 1.0 else f          # linear ramp, then held
+        (a0, a1), (b0, b1) = self.start, self.target
+        return a0 + f * (b0 - a0), a1 + f * (b1 - a1)
+
+    @classmethod
+    def held(cls, commands, t_s: float = 0.0) -> "CommandRamp":
+        c = (float(commands[0]), float(commands[1]))
+        return cls(float(t_s), 1.0, c, c)
+
+
+STALL_FRACTION = 0.99    # a drive whose |force| reaches this fraction of its stall pull is at stall
+
+
+class PhysicalFrontEnd:
+    """``mechanism.PhysicalModel`` behind :class:`MechanismPort`: the bucket and rigging as one rigid
+    body on elastic, tension-only ropes reeled by winch drums (issue 14).  ``ramp`` (a
+    :class:`CommandRamp`) gives the operator commands at every step; before the schedule sets one
+    they are the holding commands of the hanging state (the drives hold the bucket where it hangs).
+
+    Also counted here, per winch: the time with the drive at its stall pull (|F_motor| >=
+    ``STALL_FRACTION`` x stall pull, its current limit), s."""
+
+    def __init__(self, model, state=None):
+        self.model = model
+        self.state = model.initial_state() if state is None else state
+        self.ramp = CommandRamp.held(model.holding_commands(self.state), self.state.t_s)
+        self.stall_s = [0.0, 0.0, 0.0]          # hoist, drag, either (s)
+        self._step = model.step
+        self._pose_of = model.pose
+        self._winches = (model.hoist_winch, model.drag_winch)
+        self._stall_at = tuple(STALL_FRACTION * w.stall_pull_N for w in self._winches)
+
+    @property
+    def t_s(self) -> float:
+        return self.state.t_s
+
+    @property
+    def commands(self) -> tuple[float, float]:
+        """The operator commands now (u_hoist, u_drag)."""
+        return self.ramp.at(self.state.t_s)
+
+    def pose(self) -> Pose:
+        return self._pose_of(self.state)
+
+    def step(self, wrench: Wrench, dt_s: float) -> tuple[float, float]:
+        """Advance by dt_s under ``wrench`` (held over the step) at the commands of the step's start;
+        returns (hoist_power_W, drag_power_W): motor force x mean haul-in speed over the step."""
+        s = self.state
+        u = self.ramp.at(s.t_s)
+        (wh, wd), (sh, sd) = self._winches, self._stall_at
+        st_h = abs(wh.force(u[0], s.hoist_speed_m_s)) >= sh
+        st_d = abs(wd.force(u[1], s.drag_speed_m_s)) >= sd
+        if st_h or st_d:
+            c = self.stall_s
+            c[0] += dt_s if st_h else 0.0
+            c[1] += dt_s if st_d else 0.0
+            c[2] += dt_s
+        self.state, p = self._step(s, wrench, dt_s, u)
+        return p
+
+    def row(self, wrench: Wrench) -> dict:
+        """Every ``mechanism.PHYSICAL_COLUMNS`` column at the current state under ``wrench`` and the
+        commands now, with ``bucket_angle_rad`` (the bucket frame's angle, = the pitch) and the
+        stall counters."""
+        r = self.model.row(self.state, wrench, self.commands)
+        r["bucket_angle_rad"] = r["bucket_pitch_rad"]
+        r["hoist_stall_time_s"], r["drag_stall_time_s"], r["stall_time_s"] = self.stall_s
+        return r
+
+    def rope_lines(self) -> list[tuple]:
+        """(p0, p1, slack) of the hoist and drag spans and the dump rope (world, m)."""
+        pts = self.model.rope_points(self.state)
+        r = self.model.row(self.state, Wrench(), self.commands)
+        return [(*pts[name], bool(r[f"{name}_slack"])) for name in pts]
+
+    def state_dict(self) -> dict:
+        r = self.ramp
+        return {"state": self.state.to_dict(), "stall_s": list(self.stall_s),
+                "ramp": dict(t0_s=r.t0_s, ramp_s=r.ramp_s, start=list(r.start), target=list(r.target))}
+
+    def load_state_dict(self, d: dict) -> None:
+        from mechanism import PhysicalState
+
+        self.state = PhysicalState.from_dict(d["state"])
+        self.stall_s = [float(v) for v in d["stall_s"]]
+        r = d["ramp"]
+        self.ramp = CommandRamp(float(r["t0_s"]), float(r["ramp_s"]), tuple(map(float, r["start"])),
+                                tuple(map(float, r["target"])))
 
 
 class BucketBody:

@@ -53,6 +53,19 @@ class BucketGeometry:
         return self.vertices_m[: self._n_shell_contour]
 
     _n_shell_contour: int = 0
+    heel_m: np.ndarray | None = None  # (2,) inside heel corner (floor meets back), bucket frame
+    lip_base_m: np.ndarray | None = None  # (2,) where the inside floor meets the lip, bucket frame
+
+    @property
+    def floor_angle_in_frame_rad(self) -> float:
+        """Direction of the inside floor, heel to lip, in the bucket frame (rad)."""
+        d = self.lip_base_m - self.heel_m
+        return float(np.arctan2(d[1], d[0]))
+
+    @property
+    def length_m(self) -> float:
+        """Bucket length: inside heel corner to tooth tip (m), the unit of ``bucket_lengths_dragged``."""
+        return float(np.hypot(*(self.tip_m - self.heel_m)))
 
 
 def polygon_area(poly: np.ndarray) -> float:
@@ -129,7 +142,8 @@ def default_bucket(cfg, inner_width_m: float | None = None,
     geo = BucketGeometry(vertices_m=place(verts), segments=np.asarray(segs, dtype=np.int32),
                          tags=tuple(tags), inner_polygon_m=inner_f, teeth_polygon_m=place(teeth),
                          tip_m=place(tip), inner_width_m=width,
-                         _n_shell_contour=n_shell)
+                         _n_shell_contour=n_shell, heel_m=place(heel),
+                         lip_base_m=place(lip_base))
     if not np.all(np.isfinite(geo.vertices_m)):
         raise ValueError("bucket: geometry is not finite; check the bucket.* lengths")
     return geo

@@ -147,9 +147,16 @@ class CheckpointSection(_Section):
                                         description="simulated time between checkpoints; none: off")
 
 
+TRIGGERS = ("start_time_s", "start_fill_factor", "start_after_s", "start_bucket_x_below_m",
+            "start_bucket_y_above_m", "start_hoist_tension_above_N", "start_drag_tension_above_N")
+RATE_TARGETS = ("hoist_speed_m_s", "drag_speed_m_s", "rigging_rate_rad_s")      # paper front end
+COMMAND_TARGETS = ("hoist_command", "drag_command")                             # physical front end
+
+
 class SchedulePhase(_Section):
-    """One phase of the operating cycle (coupling.core.schedule): rope-rate targets from a trigger on."""
-    name: str = Field(min_length=1, max_length=40, description="phase name (e.g. lift, carry)")
+    """One phase of the operating cycle (coupling.core.schedule): from its trigger on, rope-rate
+    targets (the paper's prescribed front end) or winch commands (the physical front end)."""
+    name: str = Field(min_length=1, max_length=40, description="phase name (e.g. dig, hoist, carry, dump)")
     start_time_s: Optional[float] = Field(
         None, ge=0.0, le=600.0,
         description="start at the first output row at or after this simulated time")
@@ -161,36 +168,69 @@ class SchedulePhase(_Section):
         None, ge=0.0, le=600.0,
         description="start at the first output row this long after the previous phase started "
                     "(the first phase: after t = 0)")
+    start_bucket_x_below_m: Optional[float] = Field(
+        None, ge=-1000.0, le=1000.0,
+        description="start at the first output row with the bucket frame's origin at or below this x "
+                    "(world, m: hauled in toward the machine)")
+    start_bucket_y_above_m: Optional[float] = Field(
+        None, ge=-1000.0, le=1000.0,
+        description="start at the first output row with the bucket frame's origin at or above this y "
+                    "(world, m: hoisted clear)")
+    start_hoist_tension_above_N: Optional[float] = Field(
+        None, gt=0.0, le=1e9, description="start at the first output row with the hoist tension at or above this")
+    start_drag_tension_above_N: Optional[float] = Field(
+        None, gt=0.0, le=1e9, description="start at the first output row with the drag tension at or above this")
     ramp_s: float = Field(0.2, gt=0.0, le=60.0,
-                          description="the rates change linearly to their targets over this time")
+                          description="the rates or commands change linearly to their targets over this time")
     hoist_speed_m_s: Optional[float] = Field(
         None, ge=-3.0, le=3.0,
-        description="target rate of the hoist span r4, + pays out, - hauls in (as drive.hoist_speed_m_s); "
-                    "none: held at its value when the phase starts")
+        description="paper front end: target rate of the hoist span r4, + pays out, - hauls in (as "
+                    "drive.hoist_speed_m_s); none: held at its value when the phase starts")
     drag_speed_m_s: Optional[float] = Field(
         None, ge=-3.0, le=3.0,
-        description="target drag rope speed, + hauls in, - pays out (as drive.drag_speed_m_s); "
-                    "none: held")
+        description="paper front end: target drag rope speed, + hauls in, - pays out (as "
+                    "drive.drag_speed_m_s); none: held")
     rigging_rate_rad_s: Optional[float] = Field(
         None, ge=-1.0, le=1.0,
-        description="target rate of the rigging angle theta5, counter-clockwise + (rigging.theta5_mode "
-                    "prescribed only; with the lip toward the machine a negative rate tilts it up); none: held")
+        description="paper front end: target rate of the rigging angle theta5, counter-clockwise + "
+                    "(rigging.theta5_mode prescribed only; with the lip toward the machine a negative "
+                    "rate tilts it up); none: held")
+    hoist_command: Optional[float] = Field(
+        None, ge=-1.0, le=1.0,
+        description="physical front end: hoist winch command (+ hauls in; its drive's force-speed "
+                    "line, mechanism/motors.py); none: held at its value when the phase starts")
+    drag_command: Optional[float] = Field(
+        None, ge=-1.0, le=1.0,
+        description="physical front end: drag winch command (+ hauls in, - pays out); none: held")
+
+    @property
+    def trigger(self) -> tuple[str, float]:
+        """(key, value) of the phase's one trigger."""
+        return next((k, float(getattr(self, k))) for k in TRIGGERS if getattr(self, k) is not None)
 
     @model_validator(mode="after")
     def _one_trigger(self):
-        given = [k for k in ("start_time_s", "start_fill_factor", "start_after_s") if getattr(self, k) is not None]
+        given = [k for k in TRIGGERS if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ValueError(f"phase {self.name!r}: give exactly one of start_time_s, start_fill_factor, "
-                             f"start_after_s (got {', '.join(given) or 'none'})")
-        if self.hoist_speed_m_s is None and self.drag_speed_m_s is None and self.rigging_rate_rad_s is None:
-            raise ValueError(f"phase {self.name!r}: give at least one of hoist_speed_m_s, drag_speed_m_s, "
-                             "rigging_rate_rad_s")
+            raise ValueError(f"phase {self.name!r}: give exactly one of {', '.join(TRIGGERS)} "
+                             f"(got {', '.join(given) or 'none'})")
+        if all(getattr(self, k) is None for k in RATE_TARGETS + COMMAND_TARGETS):
+            raise ValueError(f"phase {self.name!r}: give at least one target: hoist_speed_m_s, "
+                             "drag_speed_m_s, rigging_rate_rad_s (paper front end) or hoist_command, "
+                             "drag_command (physical front end)")
+        rates = [k for k in RATE_TARGETS if getattr(self, k) is not None]
+        cmds = [k for k in COMMAND_TARGETS if getattr(self, k) is not None]
+        if rates and cmds:
+            raise ValueError(f"phase {self.name!r}: rope-rate targets ({', '.join(rates)}) act on the "
+                             f"paper's prescribed front end, winch commands ({', '.join(cmds)}) on the "
+                             "physical one: give one kind")
         return self
 
 
 class ScheduleSection(_Section):
-    """The operating cycle after the fill (rope-rate setpoints over the prescribed motion); empty:
-    the mechanism's constant prescribed accelerations for the whole run."""
+    """The operating cycle: rope-rate setpoints over the paper's prescribed motion, or winch
+    commands of the physical front end; empty: the mechanism's constant prescribed accelerations
+    (paper), or the drives holding the bucket where it hangs (physical), for the whole run."""
     phases: tuple[SchedulePhase, ...] = Field(
         (), max_length=32, description="phases, started in order (each after the previous one)")
 

@@ -148,14 +148,18 @@ class Observables:
 
     # ---------------------------------------------------------------- drawing
     def rope_lines(self, pose) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Hoist rope (boom point -> hoist hitch H), drag rope (fairlead -> drag hitch D) and the
-        rigging link R5 (D -> H) that carries the bucket, world frame.
+        """The paper model's rope lines for the bucket at ``pose`` (:func:`paper_rope_lines`)."""
+        return paper_rope_lines(self.model, pose)
 
-        The R5 frame has its origin at D, u along R5 (D -> H); the bucket frame sits at
-        ``bucket.origin_local_m`` in it, turned by ``bucket.angle_offset_deg``: with o that
-        origin and th5 = angle - offset, D = pose - Rot(th5) o and H = D + Rot(th5) (r5, 0)."""
-        m = self.model
-        th5 = pose.angle_rad - m.bucket_angle_offset_rad
-        o = np.asarray(m.cfg.bucket.origin_local_m, dtype=float)
-        d, h = to_world(np.array([-o, (m.r5_m, 0.0) - o]), pose.x_m, pose.y_m, th5)
-        return [(np.asarray(m.boom_point_m, float), h), (np.asarray(m.fairlead_m, float), d), (d, h)]
+
+def paper_rope_lines(m, pose) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Hoist rope (boom point -> hoist hitch H), drag rope (fairlead -> drag hitch D) and the
+    rigging link R5 (D -> H) that carries the bucket, world frame, for the paper model ``m``.
+
+    The R5 frame has its origin at D, u along R5 (D -> H); the bucket frame sits at
+    ``bucket.origin_local_m`` in it, turned by ``bucket.angle_offset_deg``: with o that
+    origin and th5 = angle - offset, D = pose - Rot(th5) o and H = D + Rot(th5) (r5, 0)."""
+    th5 = pose.angle_rad - m.bucket_angle_offset_rad
+    o = np.asarray(m.cfg.bucket.origin_local_m, dtype=float)
+    d, h = to_world(np.array([-o, (m.r5_m, 0.0) - o]), pose.x_m, pose.y_m, th5)
+    return [(np.asarray(m.boom_point_m, float), h), (np.asarray(m.fairlead_m, float), d), (d, h)]

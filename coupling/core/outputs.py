@@ -92,10 +92,15 @@ class RunOutputs:
         else:
             colour, label = sim.contact_force_magnitudes() / 1e3, "contact force (kN)"
         teeth = loop.last_wrench.teeth
+        ropes = loop.mech.rope_lines()             # (p0, p1, slack)
+        k = world.schedule.active
+        phase = world.schedule.phases[k - 1].name if k else ""
         gif.add(loop.c.t_s, positions, world.observables.radii_m, colour, label,
                 to_world(geo.outline_m(), pose.x_m, pose.y_m, pose.angle_rad),
                 to_world(geo.teeth_polygon_m, pose.x_m, pose.y_m, pose.angle_rad),
-                world.observables.rope_lines(pose), math.hypot(teeth.fx_N, teeth.fy_N))
+                [(a, b) for a, b, _ in ropes], math.hypot(teeth.fx_N, teeth.fy_N),
+                rope_slack=[bool(sl) for _, _, sl in ropes], phase=phase,
+                pitch_rad=float(pose.angle_rad))
 
     def vtk(self, world, index: int, positions: np.ndarray) -> None:
         """Snapshot ``vtk/discs_<row>.vtu`` and the series ``vtk/discs.pvd`` of every snapshot so

@@ -48,6 +48,10 @@ class RunResult:
     dem_wall_rebuilds: int           # ... and wall-table-only ones
     schedule: list                   # OperatingSchedule.summary()
     geometry: dict                   # the mechanism model's resolved geometry
+    front_end: dict = field(default_factory=dict)   # formulation and how the bucket's pitch was set
+    bucket_length_m: float = float("nan")           # inside heel to tooth tip (bucket_lengths_dragged)
+    floor_angle_in_frame_rad: float = 0.0            # the floor's heel-to-lip direction in the bucket frame
+    initial_energies_J: dict | None = None           # physical front end: its stored energies at t = 0
 
     def summary(self) -> dict:
         """``summary.json``: non-finite floats as null."""
@@ -137,9 +141,70 @@ class RunResult:
         for col in ("hoist_tension_N", "drag_tension_N"):
             if col in a and n:
                 s[f"min_{col}"] = float(a[col].min())
+        s.update(self._dig_summary(a, n))
         if self.status == "ok" and n:
             # W = m g (N), g the mechanism model's gravity
             w = float(a["payload_kg"][-1]) * self.gravity_m_s2 if "payload_kg" in a else 0.0
             s["final_hoist_tension_N"] = float(a["hoist_tension_N"][-1]) if "hoist_tension_N" in a else None
             s["final_payload_weight_N"] = w
         return s
+
+    # ------------------------------------------------------------ the dig's predictions
+    def _phase_rows(self, a: dict, word: str):
+        """(rows in the first phase whose name contains ``word``, index of its first row) or None."""
+        if "schedule_phase" not in a:
+            return None
+        for k, ph in enumerate(self.schedule):
+            if word in str(ph.get("name", "")).lower():
+                rows = np.nonzero(a["schedule_phase"] == k + 1)[0]
+                return (rows, int(rows[0])) if len(rows) else None
+        return None
+
+    def _dig_summary(self, a: dict, n: int) -> dict:
+        """Fill against bucket lengths dragged, carry angle, stall time, dumped fraction and the
+        front end's energy ledger (docs/COUPLING.md)."""
+        out = {"front_end": self.front_end, "bucket_length_m": self.bucket_length_m}
+        ff = (a["fill_m3"] / self.bucket_capacity_m3) if "fill_m3" in a and n else None
+        lengths = a.get("bucket_lengths_dragged")
+        for k, key in ((1, "fill_factor_at_1_bucket_length"), (2, "fill_factor_at_2_bucket_lengths"),
+                       (3, "fill_factor_at_3_bucket_lengths")):
+            v = None
+            if ff is not None and lengths is not None and len(lengths) and lengths.max() >= k:
+                # bucket_lengths_dragged never decreases: interpolate the fill factor at k lengths
+                v = float(np.interp(k, np.maximum.accumulate(lengths), ff))
+            out[key] = v
+        out["bucket_lengths_dragged"] = float(lengths[-1]) if lengths is not None and n else None
+        # carry angle: the floor's heel-to-lip line against the horizontal while carrying, + lip up
+        carry = self._phase_rows(a, "carry")
+        if carry is not None and "bucket_pitch_rad" in a:
+            ang = a["bucket_pitch_rad"][carry[0]] + self.floor_angle_in_frame_rad
+            dx, dy = np.cos(ang), np.sin(ang)
+            out["carry_angle_deg"] = float(np.degrees(np.mean(np.arctan2(dy, np.abs(dx)))))
+        else:
+            out["carry_angle_deg"] = None
+        for col in ("stall_time_s", "hoist_stall_time_s", "drag_stall_time_s"):
+            out[col] = float(a[col][-1]) if col in a and n else (0.0 if col == "stall_time_s" else None)
+        dump = self._phase_rows(a, "dump")
+        out["dumped_fraction"] = None
+        if dump is not None and "payload_kg" in a:
+            i0 = max(dump[1] - 1, 0)
+            held = float(a["payload_kg"][i0:].max())
+            out["dumped_fraction"] = (held - float(a["payload_kg"][-1])) / held if held > 0 else None
+        e0 = self.initial_energies_J
+        if e0 is not None and n and "hoist_motor_work_J" in a:
+            last = {k: float(v[-1]) for k, v in a.items()}
+            stored = sum(last[k] - e0[k] for k in ("bucket_kinetic_J", "bucket_potential_J",
+                                                   "rope_elastic_J", "drum_kinetic_J"))
+            motor = last["hoist_motor_work_J"] + last["drag_motor_work_J"]
+            # W_motor = d(KE + PE + E_ropes + KE_drums) + D + W_on_bed - W_reeling (mechanism.physical)
+            on_bed = -last["external_work_J"]
+            resid = motor - (stored + last["rope_damping_J"] + on_bed - last["rope_reeling_J"])
+            scale = max(abs(motor), abs(stored), abs(on_bed), 1.0)
+            out["energy_balance"] = {
+                "motor_work_J": motor, "stored_change_J": stored, "rope_damping_J": last["rope_damping_J"],
+                "work_on_bed_J": on_bed, "rope_reeling_J": last["rope_reeling_J"], "residual_J": resid,
+                "residual_fraction": resid / scale,
+                # the DEM's own count of the bucket's work on the discs (taichi_dem energy ledger)
+                "dem_bucket_work_on_bed_J": last.get("bucket_work_on_bed_J"),
+            }
+        return out

@@ -10,6 +10,7 @@ ConfigError found at set-up is raised with the run folder untouched.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import sys
 import time
@@ -18,7 +19,9 @@ from pathlib import Path
 from coupling.core.config import ConfigError, physics_digest
 from coupling.core.result import RunResult, Timings
 from coupling.core.outputs import RunOutputs
-from coupling.core.world import World, build_world
+from coupling.core.adapters import CommandRamp
+from coupling.core.schedule import TriggerInputs
+from coupling.core.world import World, build_world, is_physical, paper_model
 from coupling.core.stop import StopOnSignal
 from coupling.io import checkpoint as ckpt
 from coupling.io.gif import render_gif
@@ -127,10 +130,10 @@ class CoupledSession:
         times, loop = w.times, w.loop
         ow = self.timings.output_wall_s
         ow.update(rows_s=0.0, vtk_s=0.0, gif_s=0.0, checkpoint_s=0.0)
-        if row_index == 0 and not resumed:
-            self._apply_schedule(0, w.front.state.t_s, 0.0)       # a phase may start at t = 0
+        if row_index == 0 and not resumed:                       # a phase may start at t = 0
+            self._apply_schedule(0, self._trigger_inputs(loop.mech.row(loop.last_wrench.total)))
         elif len(rec):                                            # resumed: the rates of its last row
-            self._apply_schedule(row_index, float(rec.column("t_s")[-1]), float(rec.column("fill_m3")[-1]))
+            self._apply_schedule(row_index, self._trigger_inputs(rec.last_row()))
         stop.at_row_end = True          # SIGINT/SIGTERM from here: stop at the row's end
         done_in_row = 0
         if row_index == 0 and not resumed:
@@ -150,7 +153,7 @@ class CoupledSession:
                 t0 = clock()
                 positions = w.sim.positions()
                 row = self._row(positions)
-                self._apply_schedule(i + 1, row["t_s"], row["fill_m3"])   # phases due now, rates to the next row
+                self._apply_schedule(i + 1, self._trigger_inputs(row))   # phases due now, rates to the next row
                 row["schedule_phase"] = float(w.schedule.active)
                 rec.append(row)
                 n = i + 1
@@ -193,20 +196,39 @@ class CoupledSession:
         wrench = loop.last_wrench             # total and teeth (mechanism.Wrench, same point)
         front_row = loop.mech.row(wrench.total)   # the mechanism at this instant, under the last wrench
         energies = w.sim.energies() if w.sim.track_energy else None
-        return w.observables.row(front_row, wrench, positions, pose, loop.c.substeps, energies)
+        row = w.observables.row(front_row, wrench, positions, pose, loop.c.substeps, energies)
+        row.setdefault("bucket_pitch_rad", row["bucket_angle_rad"])   # paper front end: the frame angle
+        prev = self.rec.last_row() if len(self.rec) else None
+        # drag distance: the tooth tip's path since the teeth first touched the bed (m), summed
+        # chord by chord between output rows (a row is ~1 % of a bucket length at dig speeds)
+        row["drag_distance_m"] = drag_distance(prev, row)
+        row["bucket_lengths_dragged"] = row["drag_distance_m"] / w.geo.length_m
+        return row
 
-    def _apply_schedule(self, next_row: int, t_s: float, fill_m3: float) -> None:
-        """Start the schedule phases due at this output row and set the prescribed accelerations
-        for the next row interval, row ``next_row`` (0-based; coupling.core.schedule); nothing
-        before the first phase starts."""
+    def _trigger_inputs(self, row: dict) -> TriggerInputs:
+        g = lambda k: float(row.get(k, float("nan")))      # noqa: E731
+        return TriggerInputs(g("t_s"), g("fill_m3") / self.world.geo.capacity_m3 if "fill_m3" in row else 0.0,
+                             g("bucket_x_m"), g("bucket_y_m"), g("hoist_tension_N"), g("drag_tension_N"))
+
+    def _apply_schedule(self, next_row: int, inputs: TriggerInputs) -> None:
+        """Start the schedule phases due at this output row; paper front end: set the prescribed
+        accelerations for the next row interval, row ``next_row`` (0-based); physical: hand the
+        front end the command ramp of the phase in force (coupling.core.schedule). Nothing before
+        the first phase starts."""
         w = self.world
-        times, schedule = w.times, w.schedule
+        times, schedule, front = w.times, w.schedule, w.front
+        if schedule.channels == "commands":
+            schedule.start_due(inputs, front.commands)
+            r = schedule.command_ramp()
+            if r is not None:
+                front.ramp = CommandRamp(*r)
+            return
         # the next row's length, s: its whole substeps times dt (rows hold floor or ceil of I / dt)
         schedule.h = times.row_substeps(min(next_row, times.n_rows - 1)) * times.dt_s
-        st = w.front.state
-        acc = schedule.update(t_s, fill_m3 / w.geo.capacity_m3, (st.r4_dot_m_s, st.r6_dot_m_s, st.omega5_rad_s))
+        st = front.state
+        acc = schedule.update(inputs, rates=(st.r4_dot_m_s, st.r6_dot_m_s, st.omega5_rad_s))
         if acc is not None:
-            w.front.accelerations = acc          # an input of every following step
+            front.accelerations = acc          # an input of every following step
 
     def _probe_dem_alone(self) -> None:
         """DEM alone, for the coupling overhead: the same simulation stepped in one call with the
@@ -250,7 +272,28 @@ class CoupledSession:
             gravity_m_s2=self.model.gravity_m_s2, dem_threads_pinned=len(w.td.thread_pinning()),
             dem_rebuilds=int(sim.rebuilds - w.rebuilds0[0]),
             dem_wall_rebuilds=int(sim.wall_rebuilds - w.rebuilds0[1]),
-            schedule=w.schedule.summary(), geometry=self.model.resolved_geometry())
+            schedule=w.schedule.summary(), geometry=paper_model(self.model).resolved_geometry(),
+            front_end=self._front_end_summary(), bucket_length_m=w.geo.length_m,
+            floor_angle_in_frame_rad=w.geo.floor_angle_in_frame_rad,
+            initial_energies_J=(self.model.energies(self.model.initial_state())
+                                if is_physical(self.model) else None))
+
+    def _front_end_summary(self) -> dict:
+        """What the front end was: its formulation and how the bucket's attitude was set."""
+        m = self.model
+        if is_physical(m):
+            c = m.cfg
+            return dict(formulation="physical", bucket_pitch="free (moment balance of ropes, weight and bed)",
+                        dump_rope=c.dump_rope is not None, stable_dt_s=m.stable_dt_s(),
+                        hoist_stall_pull_N=m.hoist_winch.stall_pull_N, drag_stall_pull_N=m.drag_winch.stall_pull_N)
+        mc = m.cfg
+        if mc.rigging.theta5_mode == "free":
+            pitch = "free (rigging hangs on the rigid ropes)"
+        elif mc.mode == "prescribed" and mc.prescribed.alpha5_rad_s2 == 0.0 and not self.cfg.schedule.phases:
+            pitch = "held (prescribed: alpha5 = 0)"
+        else:
+            pitch = "prescribed"
+        return dict(formulation="paper", mode=mc.mode, bucket_pitch=pitch)
 
     def _report(self, s: dict) -> None:
         for col in ("hoist_tension_N", "drag_tension_N"):
@@ -267,6 +310,18 @@ class CoupledSession:
                  100 * (s["coupling_overhead_fraction"] or 0.0))
         log.info("payload %.0f kg (fill factor %.2f), peak cutting resistance %.1f kN -> %s",
                  s["final_payload_kg"], s["fill_factor"], s["peak_cutting_resistance_N"] / 1e3, self.outputs.out)
+
+
+def drag_distance(prev: dict | None, row: dict) -> float:
+    """Tooth-tip path length since the first row whose teeth carry a force (m): the previous row's
+    distance plus the chord |tip - tip_prev| once that has happened (0 before)."""
+    if prev is None:
+        return 0.0
+    d = float(prev.get("drag_distance_m", 0.0))
+    engaged = d > 0.0 or float(prev.get("cutting_resistance_N", 0.0)) > 0.0
+    if not engaged:
+        return 0.0
+    return d + math.hypot(row["tip_x_m"] - float(prev["tip_x_m"]), row["tip_y_m"] - float(prev["tip_y_m"]))
 
 
 def _progress(total_s: float, quiet: bool, start_s: float):

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from coupling.core import bed as bedmod
-from coupling.core.adapters import BucketBody, FrontEnd
+from coupling.core.adapters import BucketBody, FrontEnd, PhysicalFrontEnd
 from coupling.core.bed_spec import BedSpec
 from coupling.core.bucket import BucketGeometry, default_bucket, to_world
 from coupling.core.config import ConfigError, CouplingConfig
@@ -30,7 +30,7 @@ from mechanism import Pose
 class World:
     """Everything a coupled run steps and reads, built once by :func:`build_world`."""
     td: object                       # the taichi_dem module (imported at set-up, never at import)
-    front: FrontEnd
+    front: FrontEnd | PhysicalFrontEnd
     geo: BucketGeometry
     spec: BedSpec
     bed: bedmod.Bed
@@ -52,20 +52,53 @@ class World:
         return len(self.observables.masses_kg)
 
 
+def is_physical(model) -> bool:
+    """Whether ``model`` is the physical front end (``mechanism.PhysicalModel``)."""
+    import mechanism as mech
+
+    return isinstance(model, mech.PhysicalModel)
+
+
+def paper_model(model):
+    """The paper model's geometry, boom and bucket (the physical front end shares them)."""
+    return model.front if is_physical(model) else model
+
+
+def front_end_model(cfg: CouplingConfig, mech_raw: dict):
+    """The front end the mechanism config describes: ``mechanism.PhysicalModel`` where it has a
+    ``physical`` section (the bucket on elastic ropes, winch-driven), else the paper's
+    ``mechanism.FrontEndModel``.  ConfigError names the key."""
+    import mechanism as mech
+
+    physical = "physical" in mech_raw
+    if physical:
+        bad = [f"drive.{k}: the physical front end starts hanging at rest and is driven by winch "
+               "commands (schedule.phases hoist_command / drag_command); remove it"
+               for k in ("hoist_speed_m_s", "drag_speed_m_s") if getattr(cfg.drive, k) is not None]
+        if bad:
+            raise ConfigError(bad)
+    try:
+        return (mech.physical_model_from_dict if physical else mech.model_from_dict)(mech_raw)
+    except (ValueError, TypeError) as exc:        # mech.ConfigError is a ValueError
+        raise ConfigError([f"mechanism ({cfg.mechanism.config}): {exc}"]) from None
+
+
 def build_world(cfg: CouplingConfig, model, resume_from: Path | None = None) -> World:
-    """The world for ``cfg`` and the mechanism ``model``: from the cached bed, or on ``--resume``
-    from the checkpoint folder ``resume_from`` (its DEM state; the loop state is loaded by the
-    caller)."""
+    """The world for ``cfg`` and the front-end ``model`` (:func:`front_end_model`): from the cached
+    bed, or on ``--resume`` from the checkpoint folder ``resume_from`` (its DEM state; the loop
+    state is loaded by the caller)."""
     import mechanism as mech
     import taichi_dem as td
 
-    front = FrontEnd(mech, mech.Stepper(model))
+    physical = is_physical(model)
+    paper = paper_model(model)
+    front = PhysicalFrontEnd(model) if physical else FrontEnd(mech, mech.Stepper(model))
     pose0 = front.pose()
-    width = cfg.bucket.inner_width_m or float(model.cfg.bucket.inner_width_m)
-    geo = default_bucket(cfg.bucket, width, tuple(model.cfg.bucket.teeth_local_m))
+    width = cfg.bucket.inner_width_m or float(paper.cfg.bucket.inner_width_m)
+    geo = default_bucket(cfg.bucket, width, tuple(paper.cfg.bucket.teeth_local_m))
     world0 = to_world(geo.vertices_m, pose0.x_m, pose0.y_m, pose0.angle_rad)
     tip0 = to_world(geo.tip_m[None], pose0.x_m, pose0.y_m, pose0.angle_rad)[0]
-    heel0 = to_world(np.zeros((1, 2)) + geo.inner_polygon_m[0], pose0.x_m, pose0.y_m, pose0.angle_rad)[0]
+    heel0 = to_world(geo.heel_m[None], pose0.x_m, pose0.y_m, pose0.angle_rad)[0]
     forward_x = float(np.sign(tip0[0] - heel0[0]) or -1.0)
     spec = bedmod.place_bed(cfg, float(world0[:, 1].min()), float(tip0[0]), forward_x, width,
                             model.gravity_m_s2)
@@ -93,7 +126,9 @@ def build_world(cfg: CouplingConfig, model, resume_from: Path | None = None) -> 
     else:
         sim, body = _load_dem(td, ckpt.dem_path(resume_from))
     dem_build_s = time.perf_counter() - t0
-    obs = Observables.for_bed(geo, sim, bed, spec, model)
+    if physical:
+        _check_physical_dt(model, float(sim.dt) * cfg.coupling.exchange_every)
+    obs = Observables.for_bed(geo, sim, bed, spec, paper)
     if resume_from is None:
         _check_clear(obs, sim.positions(), pose0)
     dem = BucketBody(sim, body)
@@ -101,11 +136,23 @@ def build_world(cfg: CouplingConfig, model, resume_from: Path | None = None) -> 
     times = make_output_times(cfg, float(sim.dt))
     # the operating cycle after the fill: rope-rate setpoints applied once per output row
     # (h, the row's duration, is set for each row by the session)
-    schedule = OperatingSchedule(cfg.schedule.phases, times.row_time_s(1))
+    schedule = OperatingSchedule(cfg.schedule.phases, times.row_time_s(1),
+                                 "commands" if physical else "rates")
     return World(td=td, front=front, geo=geo, spec=spec, bed=bed, sim=sim, body=body, dem=dem,
                  loop=loop, times=times, schedule=schedule, observables=obs, pose0=pose0,
                  tip0_m=tip0, rebuilds0=(sim.rebuilds, sim.wall_rebuilds), bed_wall_s=bed_wall_s,
                  dem_build_s=dem_build_s)
+
+
+def _check_physical_dt(model, h_s: float) -> None:
+    """The physical front end steps at h = coupling.exchange_every x the DEM substep: refuse a step
+    above its stable bound (mechanism.physical: the ropes' axial frequency)."""
+    if h_s > model.stable_dt_s():
+        raise ConfigError([f"dem.dt_s: the mechanism step coupling.exchange_every x DEM substep = "
+                           f"{h_s:.4g} s is above the physical front end's stable bound "
+                           f"{model.stable_dt_s():.4g} s (rope axial frequency {model.omega_max_rad_s:.4g} "
+                           "rad/s from physical.*_rope.EA_N and min_free_length_m); lower dem.dt_s or "
+                           "coupling.exchange_every"])
 
 
 def _build_dem(td, cfg: CouplingConfig, geo: BucketGeometry, bed_sim_path, pose0: Pose):

@@ -264,3 +264,42 @@ def fig_winch_power(run: RunData, path: Path) -> Path:
         run.columns, path, "Winch power",
         [Panel("Power (kW)", (("hoist_power_W", "hoist", kN), ("drag_power_W", "drag", kN)))],
     )
+
+
+def fig_physical_dig(run: RunData, path: Path) -> Path:
+    """The physical front end's own figure: pitch, rope tensions (slack spans shaded), winch speeds
+    and motor forces, with the operating phases marked."""
+    c = run.columns
+    need_columns(c, "t_s", "bucket_pitch_rad", "hoist_tension_N", "drag_tension_N", "hoist_slack",
+                 "drag_slack", "hoist_winch_speed_m_s", "drag_winch_speed_m_s")
+    fig, ax = new_figure(4, "Physical dig: pitch, ropes and winches")
+    t = c["t_s"]
+    ax[0].plot(t, np.degrees(c["bucket_pitch_rad"]), color="C0")
+    ax[0].set_ylabel("Pitch (deg, + lip down)")
+    for col, name, colour in (("hoist", "hoist", "C1"), ("drag", "drag", "C2")):
+        ax[1].plot(t, c[f"{col}_tension_N"] / 1e3, color=colour, label=f"{name} tension")
+        slack = c[f"{col}_slack"] > 0.5
+        if slack.any():
+            top = float(np.nanmax(c[f"{col}_tension_N"]) / 1e3) or 1.0
+            ax[1].fill_between(t, 0.0, top, where=slack, color=colour, alpha=0.12, step="mid",
+                               label=f"{name} slack")
+        ax[2].plot(t, c[f"{col}_winch_speed_m_s"], color=colour, label=f"{name} (+ hauls in)")
+        if f"{col}_motor_force_N" in c:
+            ax[3].plot(t, c[f"{col}_motor_force_N"] / 1e3, color=colour, label=f"{name} motor")
+    ax[1].set_ylabel("Tension (kN)")
+    ax[2].set_ylabel("Winch speed (m/s)")
+    ax[3].set_ylabel("Motor force (kN)")
+    ax[3].set_xlabel("t (s)")
+    phases = [p.get("name", "") for p in (run.summary.get("schedule") or [])]
+    if "schedule_phase" in c and phases:
+        k = c["schedule_phase"].astype(int)
+        starts = np.nonzero(np.diff(np.r_[0, k]))[0]
+        for i in starts:
+            for a in ax:
+                a.axvline(t[i], color="0.6", lw=0.8, ls=":")
+            if 1 <= k[i] <= len(phases):
+                ax[0].annotate(phases[k[i] - 1], (t[i], 1.0), xycoords=("data", "axes fraction"),
+                               fontsize=8, va="top", ha="left", color="0.3")
+    for a in ax[1:]:
+        a.legend(fontsize=8, loc="upper right")
+    return save_figure(fig, path)

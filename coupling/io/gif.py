@@ -5,7 +5,9 @@ During a run, ``FrameWriter.add`` saves each GIF frame's data atomically into
 ``x_m`` (float32, (N, 2), world frame: x toward the bucket, y up), the colour field ``colour``
 (float32, (N,)) and its label ``colour_label``, the bucket outline ``bucket_world_m`` and teeth
 ``teeth_world_m`` (world-frame polygons, m), the rope lines ``ropes_world_m`` ((R, 2, 2), m) and
-the teeth force magnitude ``cutting_force_N``; ``static.npz`` holds the disc radii ``radius_m``
+the teeth force magnitude ``cutting_force_N``, and, where the front end says so, which ropes are
+slack ``rope_slack`` ((R,) bool, drawn grey and dashed), the operating phase ``phase`` and the bucket
+pitch ``pitch_rad``; ``static.npz`` holds the disc radii ``radius_m``
 once, and ``meta.json`` the run's ``fps`` and ``width_px``. Nothing is drawn in the loop.
 
 ``render_gif`` draws the frames with Pillow's ``ImageDraw`` (one ellipse per disc, in a fixed
@@ -16,8 +18,8 @@ any run that saved frames: ``python -m coupling.gif RUN_DIR [--fps N] [--width-p
 A resumed run drops the frames saved after its checkpoint time and saves them again, so the frames
 of a killed and resumed run are those of an uninterrupted one.
 
-Viewport: the first frame's discs (grown by the largest radius) and bucket, 4 % margins, and one
-bucket height of headroom above; one scale (px/m) on both axes, so discs stay round. Colour
+Viewport: the first frame's discs (grown by the largest radius) and the bucket in every frame
+(a hoisted or carried bucket stays in view), 4 % margins, and one bucket height of headroom above; one scale (px/m) on both axes, so discs stay round. Colour
 scale: from 0 (or the 1st percentile if negative) to the running maximum of each frame's 99th
 percentile, over the frames in time order.
 """
@@ -98,7 +100,8 @@ class FrameWriter:
         self.write_cpu_s = 0.0      # its CPU time (this thread)
 
     def add(self, t_s: float, positions, radii, colour, colour_label: str, bucket_world_m,
-            teeth_world_m, rope_lines, cutting_force_N: float) -> Path:
+            teeth_world_m, rope_lines, cutting_force_N: float, rope_slack=None, phase: str = "",
+            pitch_rad: float = float("nan")) -> Path:
         """Save one frame: positions (N, 2) m, radii (N,) m (saved with the first frame only),
         colour (N,) in the unit of ``colour_label``, world-frame bucket and teeth polygons (m),
         rope lines as (p0, p1) world points (m), the teeth force magnitude (N)."""
@@ -113,7 +116,9 @@ class FrameWriter:
                      colour=np.asarray(colour, dtype=np.float32), colour_label=np.array(str(colour_label)),
                      bucket_world_m=np.asarray(bucket_world_m, float).reshape(-1, 2),
                      teeth_world_m=np.asarray(teeth_world_m, float).reshape(-1, 2),
-                     ropes_world_m=ropes, cutting_force_N=np.float64(cutting_force_N))
+                     ropes_world_m=ropes, cutting_force_N=np.float64(cutting_force_N),
+                     rope_slack=np.zeros(len(ropes), bool) if rope_slack is None else np.asarray(rope_slack, bool),
+                     phase=np.array(str(phase)), pitch_rad=np.float64(pitch_rad))
         self._next += 1
         self.n_frames += 1
         self.write_s += time.perf_counter() - t0
@@ -127,6 +132,10 @@ def load_frame(path: str | Path) -> dict:
         d = {k: z[k] for k in z.files}
     d["t_s"], d["cutting_force_N"] = float(d["t_s"]), float(d["cutting_force_N"])
     d["colour_label"] = str(d["colour_label"])
+    d["phase"] = str(d["phase"]) if "phase" in d else ""
+    d["pitch_rad"] = float(d["pitch_rad"]) if "pitch_rad" in d else float("nan")
+    if "rope_slack" not in d:
+        d["rope_slack"] = np.zeros(len(d["ropes_world_m"]), bool)
     return d
 
 
@@ -188,12 +197,14 @@ class Layout:
         return np.column_stack([(p[:, 0] - self.x_min_m) * s, HEADER_PX + (self.y_max_m - p[:, 1]) * s])
 
     @staticmethod
-    def around(frame: dict, radii, width_px: int) -> "Layout":
+    def around(frame: dict, radii, width_px: int, buckets=None) -> "Layout":
+        """Around ``frame``'s discs and bucket and every bucket outline in ``buckets`` (world, m)."""
         pos = np.asarray(frame["x_m"], float)
         ok = np.all(np.isfinite(pos), axis=1)
         r = float(np.max(radii[ok])) if ok.any() else 0.0
         bucket = frame["bucket_world_m"][np.all(np.isfinite(frame["bucket_world_m"]), axis=1)]
-        pts = np.vstack([pos[ok] + r, pos[ok] - r, bucket])
+        more = [b[np.all(np.isfinite(b), axis=1)] for b in (buckets or [])]
+        pts = np.vstack([pos[ok] + r, pos[ok] - r, bucket, *more])
         if not len(pts):
             raise ValueError("gif: the first frame has no finite disc or bucket point to frame")
         lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -260,10 +271,17 @@ def draw_frame(frame: dict, radii, lay: Layout, lo: float, hi: float, fonts=None
         d.ellipse(box, fill=fill)
     for box, fill, edge in zip(boxes[rimmed].tolist(), idx[rimmed].tolist(), rim[rimmed].tolist()):
         d.ellipse(box, fill=fill, outline=edge)
-    for p0, p1 in frame["ropes_world_m"]:
+    for (p0, p1), slack in zip(frame["ropes_world_m"], frame["rope_slack"]):
         if np.all(np.isfinite(p0)) and np.all(np.isfinite(p1)):
             q = lay.to_px(np.array([p0, p1]))
-            d.line([tuple(q[0]), tuple(q[1])], fill=IDX_ROPE, width=2)
+            if not slack:
+                d.line([tuple(q[0]), tuple(q[1])], fill=IDX_ROPE, width=2)
+                continue
+            # a slack span: grey dashes of 6 px every 10 px
+            n = max(int(np.hypot(*(q[1] - q[0])) // 10), 1)
+            for k in range(n):
+                a, b = q[0] + (q[1] - q[0]) * (k / n), q[0] + (q[1] - q[0]) * ((k + 0.6) / n)
+                d.line([tuple(a), tuple(b)], fill=IDX_NAN, width=2)
     bucket = frame["bucket_world_m"][np.all(np.isfinite(frame["bucket_world_m"]), axis=1)]
     if len(bucket) >= 2:
         q = [tuple(p) for p in lay.to_px(bucket)]
@@ -276,8 +294,12 @@ def draw_frame(frame: dict, radii, lay: Layout, lo: float, hi: float, fonts=None
     if lay.panel_px:
         d.rectangle([lay.plot_w, HEADER_PX, lay.width_px - 1, lay.height_px - 1], fill=IDX_HEADER)
     d.rectangle([0, HEADER_PX, lay.plot_w - 1, lay.height_px - 1], outline=IDX_FRAME)
-    d.text((6, 4), f"t = {frame['t_s']:7.3f} s    cutting force = {_format_force(frame['cutting_force_N'])}",
-           fill=IDX_TEXT, font=font)
+    head = f"t = {frame['t_s']:7.3f} s    cutting force = {_format_force(frame['cutting_force_N'])}"
+    if math.isfinite(frame.get("pitch_rad", float("nan"))):
+        head += f"    pitch = {math.degrees(frame['pitch_rad']):6.1f} deg"
+    if frame.get("phase"):
+        head += f"    {frame['phase']}"
+    d.text((6, 4), head, fill=IDX_TEXT, font=font)
     if lay.panel_px:
         x0, x1 = lay.plot_w + 10, lay.plot_w + 24
         y0, y1 = HEADER_PX + 20, lay.height_px - 18
@@ -323,12 +345,16 @@ def render_gif(run_dir: str | Path, *, fps: int | None = None, width_px: int | N
         radii = z["radius_m"].astype(float)
     t0, c0 = time.perf_counter(), time.thread_time()
     fonts, scale, lay, images = _fonts(), _ColourScale(), None, []
+    buckets = []
+    for p in paths:                  # every frame's bucket, so that a hoisted bucket stays in view
+        with np.load(p) as z:
+            buckets.append(np.asarray(z["bucket_world_m"], float).reshape(-1, 2))
     pal = palette(cmap).reshape(-1).tolist()
     for p in paths:
         fr = load_frame(p)
         if len(fr["x_m"]) != len(radii):
             raise ValueError(f"{p}: {len(fr['x_m'])} discs, but {frames_dir / STATIC} has {len(radii)}")
-        lay = lay or Layout.around(fr, radii, width_px)
+        lay = lay or Layout.around(fr, radii, width_px, buckets)
         lo, hi = scale.update(fr["colour"].astype(float))
         im = draw_frame(fr, radii, lay, lo, hi, fonts)
         im.putpalette(pal)

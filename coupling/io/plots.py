@@ -22,6 +22,12 @@ each one imitates (Demirel and Frimpong, "Dragline dynamic modelling for efficie
 - ``fig13_drag_rope_forces.png``       drag rope F56 at the rigging, F16 at the fairlead (Fig. 13)
 - ``fig14_payload_fill.png``           payload mass and fill volume (coupling only)
 - ``winch_power.png``                  hoist and drag winch power
+- ``physical_dig.png``                 physical front end: pitch, tensions with the slack spans
+                                       shaded, winch speeds, motor forces, operating phases
+
+A run of the physical front end (``summary.json`` ``front_end.formulation`` "physical") has no
+vector-loop columns: the paper-model figures (kinematics, closure error, alpha4/alpha6, rope rates,
+F54) are not drawn for it, without a warning.
 
 The file names are those of ``mechanism.plots``, so a front-end-only run and a coupled run share
 them. The mechanism-only figures are drawn by ``mechanism.plots`` (its public figure functions,
@@ -46,11 +52,12 @@ from mechanism import plots as mech_plots
 from coupling.io.figures import (fig04_closure_error, fig06_angular_accelerations, fig07_bucket_trajectory,
                                  fig07_bucket_trajectory_bed, fig08_rope_rates, fig09_cutting_resistance,
                                  fig10_rope_forces, fig11_boom_forces, fig12_hoist_rope_forces,
-                                 fig13_drag_rope_forces, fig14_payload_fill, fig_kinematics, fig_winch_power)
+                                 fig13_drag_rope_forces, fig14_payload_fill, fig_kinematics, fig_physical_dig,
+                                 fig_winch_power)
 from coupling.io.panels import Columns, MissingColumns
 from coupling.io.run_data import RunData, load_run
 
-__all__ = ["plot_run", "main", "FIGURES", "MECHANISM_FIGURES"]
+__all__ = ["plot_run", "main", "FIGURES", "MECHANISM_FIGURES", "PAPER_ONLY", "PHYSICAL_ONLY"]
 
 
 def _never(c: Columns) -> bool:
@@ -81,7 +88,14 @@ FIGURES: dict[str, tuple[Callable[[RunData, Path], Path], Callable[[Columns], bo
     "fig13_drag_rope_forces": (fig13_drag_rope_forces, _always),
     "fig14_payload_fill": (fig14_payload_fill, _never),
     "winch_power": (fig_winch_power, _never),
+    "physical_dig": (fig_physical_dig, _never),
 }
+
+# figures of the paper's vector-loop model only (not drawn for a physical front-end run), and of
+# the physical front end only (not drawn for a paper-model run)
+PAPER_ONLY = ("kinematics", "fig04_closure_error", "fig06_angular_accelerations", "fig08_rope_rates",
+              "fig12_hoist_rope_forces")
+PHYSICAL_ONLY = ("physical_dig",)
 
 
 # ---------------------------------------------------------------------------- mechanism.plots
@@ -118,7 +132,10 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, *, use_mechanism: bool 
     out = Path(out_dir) if out_dir is not None else Path(run_dir) / "plots"
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
+    physical = (run.summary.get("front_end") or {}).get("formulation") == "physical"
     for name, (drawer, mech_may_draw) in FIGURES.items():
+        if name in (PAPER_ONLY if physical else PHYSICAL_ONLY):
+            continue
         path = out / f"{name}.png"
         try:
             result = None

@@ -35,6 +35,10 @@ class Recorder:
             raise KeyError(f"recorder: row lacks columns {missing}")
         self.rows.append([float(row[c]) for c in self.columns])
 
+    def last_row(self) -> dict:
+        """The last row as a dict (column -> float)."""
+        return dict(zip(self.columns, self.rows[-1]))
+
     def __len__(self) -> int:
         return len(self.rows)
 
