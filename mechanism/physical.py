@@ -461,7 +461,13 @@ def physical_model_from_dict(d: dict) -> PhysicalModel:
     theta_lead = math.atan2(ly - by, lx - bx) + math.atan2(r3, math.sqrt(dl * dl - r3 * r3))
     model = PhysicalModel(front, cfg, Winch.from_cfg("hoist", cfg.hoist_winch),
                           Winch.from_cfg("drag", cfg.drag_winch), theta_lead, dt_max, omega)
-    model.hanging_state()          # the rigging must hang at physical.initial.com_m (ConfigError if not)
+    st = model.hanging_state()     # the rigging must hang at physical.initial.com_m (ConfigError if not)
+    try:
+        model.holding_commands(st)  # and the drives must be able to hold it there
+    except ValueError as exc:
+        name = str(exc).split(":")[0]
+        raise ConfigError(f"physical.{name}_winch.stall_pull_N: the drive cannot hold the bucket hanging at "
+                          f"physical.initial.com_m ({exc})") from None
     return model
 
 

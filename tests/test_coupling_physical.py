@@ -234,6 +234,7 @@ def test_rates_on_the_physical_front_end_are_refused_naming_the_key():
     (["mechanism.overrides.physical.hoist_rope.EA_N=0"], "physical.hoist_rope.EA_N"),
     (["mechanism.overrides.physical.drag_rope.EA_N=-5"], "physical.drag_rope.EA_N"),
     (["mechanism.overrides.physical.dt_s=0.01"], "physical.dt_s"),
+    (["mechanism.overrides.physical.drag_winch.stall_pull_N=50000"], "physical.drag_winch.stall_pull_N"),  # cannot hold
     (["coupling.exchange_every=25"], "coupling.exchange_every x DEM substep"),  # 4e-3 s: above the ropes' bound
     (["schedule.phases=[{name: late, start_time_s: 9.0, drag_command: 0.5}]"], "schedule.phases.0.start_time_s"),
     (["drive.drag_speed_m_s=1.0"], "drive.drag_speed_m_s"),
@@ -247,3 +248,26 @@ def test_bad_rigging_exits_2_with_the_key_and_writes_nothing(sets, key, tmp_path
     err = capsys.readouterr().err
     assert key in err, err
     assert not out.exists()
+
+
+def test_on_the_dem_bed_a_weak_drag_drive_stalls_and_the_shipped_one_never_does(dig, tmp_path):
+    """The smoke dig, the bucket hung nearer the boom (its drag rope holds 37 kN there), the drag at
+    full command with a stall pull of 60 kN, below what the bed resists once the bucket rests on it
+    and bites: the drag winch stops at its stall pull (stall_time_s > 0); the shipped drive (1.4 MN,
+    well above the resistance) never reaches it."""
+    ts0, s0 = dig
+    assert s0["stall_time_s"] == 0.0 and ts0["drag_motor_force_N"].max() < 0.5 * 1.4e6
+    out = tmp_path / "weak"
+    full_drag = ("schedule.phases=[{name: lower, start_time_s: 0.0, ramp_s: 0.1, hoist_command: -0.5, "
+                 "drag_command: 0.1}, {name: dig, start_time_s: 0.4, ramp_s: 0.3, drag_command: 1.0, "
+                 "hoist_command: -0.7}]")          # the smoke schedule with the drag at full command
+    assert main([str(SMOKE), "--out", str(out), "--quiet", "--set", "output.plots=false", "--set", full_drag,
+                 "--set", "mechanism.overrides.physical.initial.com_m=[70.0, -6.0]",
+                 "--set", "mechanism.overrides.physical.drag_winch.stall_pull_N=60000"]) == 0
+    ts, s = read_csv(out / "timeseries.csv"), read_json(out / "summary.json")
+    assert s["stall_time_s"] > 0.1 and s["drag_stall_time_s"] == s["stall_time_s"]
+    at = ts["drag_motor_force_N"] >= 0.99 * 6.0e4                             # at the stall pull
+    assert at.any() and np.all(ts["drag_winch_speed_m_s"][at] <= 0.01 * 2.2)  # and stopped (or pulled back)
+    # while stalled the rope pulls what the drive does (a snatch when the bucket lands can exceed it
+    # briefly: drum inertia and rope stretch)
+    assert np.median(ts["drag_tension_N"][at]) == pytest.approx(6.0e4, rel=0.05)

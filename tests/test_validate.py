@@ -186,3 +186,34 @@ def test_scaling_csv_is_read_from_a_relative_path_and_keeps_full_window_rungs(tm
     assert radii == [0.03, 0.015, 0.0075] and forces == [3000.0, 4600.0, 6000.0]
     assert run["rungs_with_data"] == 3 and run["rungs_in_file"] == 4
     assert Path(run["source"]).is_absolute()            # outside the repository: the full path
+
+
+def test_update_reruns_some_cases_and_keeps_the_others(tmp_path, taichi_runtime):
+    """``--cases PREFIX --update`` replaces only the cases run now; every other case stays as the
+    earlier run's results.json has it, and the report says which were rerun when."""
+    from coupling.studies.validate import main
+    from coupling.studies.validation import all_case_ids
+
+    fig = tmp_path / "validation"
+    fig.mkdir()
+    kept = dict(id="paper.closure_error", title="kept from before", family="paper", status="pass",
+                run={"run": "earlier"}, measured=1e-12, unit="m", reference="1e-06", reference_value=1e-6,
+                source="s", abs_diff=None, rel_diff=None, tolerance="<= 1e-06 m", why_tolerance="w",
+                figures=[], note="", message="", elapsed_s=1.0)
+    stale = dict(kept, id="contact.restitution_unclipped", title="stale", status="fail")
+    header = {"command": "python -m coupling.validate --quick", "date_utc": "2026-01-01 00:00 UTC",
+              "mode": "quick", "elapsed_s": 5.0, "machine": "m"}
+    (fig / "results.json").write_text(json.dumps({"header": header, "cases": [kept, stale]}))
+    assert "contact.restitution_unclipped" in all_case_ids()
+    rc = main(["--quick", "--out", str(tmp_path), "--cases", "contact.restitution", "--update"])
+    doc = json.loads((fig / "results.json").read_text())
+    cases = {c["id"]: c for c in doc["cases"]}
+    assert cases["paper.closure_error"]["title"] == "kept from before"                 # untouched
+    assert cases["contact.restitution_unclipped"]["title"] != "stale"                   # rerun
+    assert doc["header"]["date_utc"] == "2026-01-01 00:00 UTC" and len(doc["header"]["updates"]) == 1
+    text = (tmp_path / "VALIDATION.md").read_text()
+    assert "--update" in text and "rerun by" in text
+    assert rc in (0, 1)
+    # --update without --cases, or against a report of the other mode, is refused
+    assert main(["--quick", "--out", str(tmp_path), "--update"]) == 2
+    assert main(["--out", str(tmp_path), "--cases", "contact", "--update"]) == 2

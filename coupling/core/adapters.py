@@ -98,14 +98,20 @@ class CommandRamp(NamedTuple):
 STALL_FRACTION = 0.99    # a drive whose |force| reaches this fraction of its stall pull is at stall
 
 
+def stalled(winch, u: float, v_in: float) -> bool:
+    """Whether the drive is at its stall pull (its current limit, ``mechanism.motors``): |F(u, v)| >=
+    ``STALL_FRACTION`` x the stall pull.  Holding or crawling below it is not a stall: at a command
+    u < 1 a Ward-Leonard drive stops at u x the stall pull, still short of its limit."""
+    return abs(winch.force(u, v_in)) >= STALL_FRACTION * winch.stall_pull_N
+
+
 class PhysicalFrontEnd:
     """``mechanism.PhysicalModel`` behind :class:`MechanismPort`: the bucket and rigging as one rigid
     body on elastic, tension-only ropes reeled by winch drums (issue 14).  ``ramp`` (a
     :class:`CommandRamp`) gives the operator commands at every step; before the schedule sets one
     they are the holding commands of the hanging state (the drives hold the bucket where it hangs).
 
-    Also counted here, per winch: the time with the drive at its stall pull (|F_motor| >=
-    ``STALL_FRACTION`` x stall pull, its current limit), s."""
+    Also counted here, per winch and for either: the time with the drive stalled (:func:`stalled`), s."""
 
     def __init__(self, model, state=None):
         self.model = model
@@ -115,7 +121,6 @@ class PhysicalFrontEnd:
         self._step = model.step
         self._pose_of = model.pose
         self._winches = (model.hoist_winch, model.drag_winch)
-        self._stall_at = tuple(STALL_FRACTION * w.stall_pull_N for w in self._winches)
 
     @property
     def t_s(self) -> float:
@@ -134,9 +139,9 @@ class PhysicalFrontEnd:
         returns (hoist_power_W, drag_power_W): motor force x mean haul-in speed over the step."""
         s = self.state
         u = self.ramp.at(s.t_s)
-        (wh, wd), (sh, sd) = self._winches, self._stall_at
-        st_h = abs(wh.force(u[0], s.hoist_speed_m_s)) >= sh
-        st_d = abs(wd.force(u[1], s.drag_speed_m_s)) >= sd
+        wh, wd = self._winches
+        st_h = stalled(wh, u[0], s.hoist_speed_m_s)
+        st_d = stalled(wd, u[1], s.drag_speed_m_s)
         if st_h or st_d:
             c = self.stall_s
             c[0] += dt_s if st_h else 0.0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import json
 import platform
 import sys
 import tempfile
@@ -19,7 +20,8 @@ import time
 from pathlib import Path
 
 from coupling.studies.validation.data import REPO
-from coupling.studies.validation.report import PASS, load_references, markdown, atomic_write_text, write_json
+from coupling.studies.validation.report import (PASS, CaseResult, atomic_write_text, load_references, markdown,
+                                                write_json)
 from coupling.studies.validation.runner import Context, all_case_ids, run_cases
 
 DEFAULT_REFERENCES = REPO / "configs" / "validation" / "references.yaml"
@@ -31,6 +33,7 @@ FAMILIES = {
     "cutting": "4. Cutting: a flat blade through a settled bed vs McKyes and Rankine",
     "convergence": "5. Convergence as the disc radius halves",
     "coupled": "6. The coupled bench",
+    "physical": "7. The physical dig: bucket on elastic ropes, winch drives, free pitch",
 }
 
 FAMILY_NOTES = {
@@ -56,6 +59,11 @@ FAMILY_NOTES = {
                "summary.json: the bench cut, then the operating schedule (config section `schedule`) hauls the "
                "hoist in with the drag held and tilts the bucket back, and stops it, so that it hangs at rest "
                "on the ropes with its payload.",
+    "physical": "The physical front end coupled to the DEM (`python -m coupling.run` on configs/bench.yaml, "
+                "configs/smoke_physical.yaml with --quick, and configs/marion7620_cycle.yaml for the "
+                "whole-cycle figures, full mode only): the bucket hangs on elastic, tension-only ropes "
+                "reeled by Ward-Leonard drives, winch commands from the schedule, nothing holding its "
+                "pitch. Real-machine figures are reported beside the references and not tuned to.",
 }
 
 def _parser() -> argparse.ArgumentParser:
@@ -74,6 +82,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--coupled-config", help="coupled-run config to run for case 6")
     p.add_argument("--paper-config", help="mechanism config for case 1 (default configs/marion7620.yaml)")
     p.add_argument("--arch", default="cpu", help="Taichi arch for the DEM cases (default cpu)")
+    p.add_argument("--update", action="store_true",
+                   help="with --cases: keep every other case from DIR/validation/results.json (an earlier "
+                        "run's) and replace only the cases run now")
     p.add_argument("--list", action="store_true", help="print the case ids and exit")
     return p
 
@@ -94,6 +105,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = Path(a.out) if a.out else (REPO / "runs" / "validation_quick" if a.quick else REPO / "docs")
     fig_dir = out / "validation"
+    earlier = None
+    if a.update:
+        if not a.cases:
+            print("coupling.studies.validate: --update keeps the cases not run now: give --cases", file=sys.stderr)
+            return 2
+        try:
+            earlier = json.loads((fig_dir / "results.json").read_text())
+        except (OSError, ValueError) as e:
+            print(f"coupling.studies.validate: --update: no earlier results in {fig_dir} ({e})", file=sys.stderr)
+            return 2
+        if earlier["header"].get("mode") != ("quick" if a.quick else "full"):
+            print(f"coupling.studies.validate: --update: the earlier results are a {earlier['header'].get('mode')} "
+                  "run; rerun them in the same mode", file=sys.stderr)
+            return 2
     fig_dir.mkdir(parents=True, exist_ok=True)
     import taichi_dem as td
 
@@ -113,6 +138,17 @@ def main(argv: list[str] | None = None) -> int:
               "mode": "quick" if a.quick else "full", "elapsed_s": elapsed,
               "machine": f"{platform.machine()} {platform.system()}, Taichi arch {a.arch}, f64",
               "families": FAMILIES, "family_notes": FAMILY_NOTES, "references": str(a.references)}
+    if earlier is not None:
+        # the cases run now replace theirs; the others stay as the earlier run measured them
+        now = {r.id for r in results}
+        kept = [CaseResult(**{**c, "figures": [str(out / f) for f in c["figures"]]})
+                for c in earlier["cases"] if c["id"] not in now]
+        order = {cid: i for i, cid in enumerate(all_case_ids())}
+        results = sorted(kept + results, key=lambda r: order.get(r.id, len(order)))
+        update = {"cases": list(a.cases), "command": f"{cmd} --cases {' '.join(a.cases)} --update",
+                  "date_utc": header["date_utc"], "elapsed_s": elapsed}
+        header = {**earlier["header"], "updates": [*earlier["header"].get("updates", []), update],
+                  "families": FAMILIES, "family_notes": FAMILY_NOTES}
     write_json(fig_dir / "results.json", results, header, base=out)
     atomic_write_text(out / "VALIDATION.md", markdown(results, header, fig_dir, out))
     n_bad = sum(r.status != PASS for r in results)

@@ -286,6 +286,10 @@ def markdown(results: list[CaseResult], header: dict, figure_base: Path, report_
              f"{header.get('date_utc', '?')} ({header.get('mode', '?')} mode, "
              f"{header.get('elapsed_s', 0):.0f} s on {header.get('machine', '?')}). "
              "Do not edit by hand: rerun the command.")
+    for u in header.get("updates", []):
+        L.append("")
+        L.append(f"Cases {', '.join(u['cases'])} rerun by `{u['command']}` on {u['date_utc']} "
+                 f"({u['elapsed_s']:.0f} s); the others are the run above's.")
     L.append("")
     L.append(f"**{n_pass} of {n} cases pass** (" + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
              + "). A case passes only when its measurement lies within the stated tolerance of a "
