@@ -36,3 +36,8 @@ timeout_s: 1800                     # a run still going after this is killed and
 retries: 1                          # a failed run is run once more, then recorded
 workers: 2                          # local cluster worker processes (--workers overrides)
 threads_key: run.cpu_threads        # each run's Taichi CPU threads = cores // runs at once
+# Replicates: every design point run on beds from independent seeds (16 x 2 = 32 runs); sweep.csv
+# then has each response's mean, std, 95 % interval and n, sweep_significance.csv Welch's t-test of
+# every neighbouring difference (docs/SWEEPS.md, "Replicates").
+# replicates: 2
+# significance_level: 0.05          # level of those tests

@@ -42,10 +42,16 @@ def _model(path=SMOKE, sets=()):
 
 # ------------------------------------------------------------------ the coupled smoke dig (DEM)
 @pytest.fixture(scope="module")
-def dig(taichi_runtime, tmp_path_factory):
+def dig_run(taichi_runtime, tmp_path_factory):
     out = tmp_path_factory.mktemp("physical") / "run"
     cache = tmp_path_factory.mktemp("beds_physical")
     assert main([str(SMOKE), "--out", str(out), "--quiet", "--set", f"bed.cache_dir={cache}"]) == 0
+    return out, cache
+
+
+@pytest.fixture(scope="module")
+def dig(dig_run):
+    out, _ = dig_run
     return read_csv(out / "timeseries.csv"), read_json(out / "summary.json")
 
 
@@ -98,6 +104,32 @@ def test_the_energy_ledger_closes_and_the_bed_receives_the_work_the_dem_counts(d
     # over its steps, the DEM sums the contact forces times the body's surface velocity
     assert e["work_on_bed_J"] > 0.0
     assert e["dem_bucket_work_on_bed_J"] == pytest.approx(e["work_on_bed_J"], rel=0.05)
+
+
+def test_a_killed_physical_run_resumes_to_the_same_end(dig_run, tmp_path, monkeypatch):
+    """Killed after its checkpoint at 0.5 s (the rope state, drum speeds, command ramp, stall
+    counters and schedule all in it), resumed: the same rows as the uninterrupted run."""
+    full_out, cache = dig_run
+    out = tmp_path / "killed"
+    real_advance = CoupledLoop.advance
+
+    def dying_advance(self, n):
+        if self.c.t_s > 0.7:                       # after the checkpoint at 0.5 s, in the dig phase
+            raise KeyboardInterrupt
+        real_advance(self, n)
+
+    argv = [str(SMOKE), "--out", str(out), "--quiet", "--set", f"bed.cache_dir={cache}"]
+    monkeypatch.setattr(CoupledLoop, "advance", dying_advance)
+    assert main(argv) == 130
+    monkeypatch.setattr(CoupledLoop, "advance", real_advance)
+    assert not (out / "summary.json").exists()
+    assert main(argv + ["--resume"]) == 0
+    full, res = read_csv(full_out / "timeseries.csv"), read_csv(out / "timeseries.csv")
+    assert list(full) == list(res)
+    for c in full:
+        np.testing.assert_allclose(res[c], full[c], rtol=1e-9, atol=1e-6, err_msg=c)
+    a, b = read_json(full_out / "summary.json"), read_json(out / "summary.json")
+    assert a["energy_balance"]["motor_work_J"] == pytest.approx(b["energy_balance"]["motor_work_J"], rel=1e-9)
 
 
 # ------------------------------------------------------------------ stall (constant bank, no DEM)

@@ -22,15 +22,18 @@ import yaml
 
 from coupling.studies import sweep as sw
 from coupling.studies.study_config import ConfigError, lookup
-from coupling.studies.sweep_design import latin_hypercube, load_sweep, run_id
-from coupling.studies.sweep_plot import main_effects
+from coupling.studies.sweep_design import Point, latin_hypercube, load_sweep, run_id
+from coupling.studies.sweep_plot import main_effects, point_intervals
+from coupling.studies.sweep_replicates import (SIGNIFICANCE_COLUMNS, neighbour_pairs, significance_table,
+                                               sweep_seeds)
 from _proc import assert_process_ends
 
 REPO = Path(__file__).resolve().parents[1]
 
+NOISE_KG = 3.0   # sd of the stand-in run's noisy_kg over seeds (its "bed")
 FAKE_RUN = textwrap.dedent('''
     """Stand-in for `python -m coupling.run CONFIG --out DIR --quiet --set k=v ...`."""
-    import argparse, json, os, sys
+    import argparse, json, os, random, sys
     import yaml
 
     ap = argparse.ArgumentParser()
@@ -39,9 +42,12 @@ FAKE_RUN = textwrap.dedent('''
     ap.add_argument("--overwrite", action="store_true")
     ap.add_argument("--resume", action="store_true")
     a = ap.parse_args()
-    with open(os.environ["FAKE_RUN_LOG"], "a") as fh:
-        fh.write(os.path.basename(a.out) + " " + os.environ.get("TI_CPU_MAX_NUM_THREADS", "-") + "\\n")
+    name = os.path.basename(a.out)
+    tail = os.path.basename(os.path.dirname(a.out)) + "/" + name
     cfg = yaml.safe_load(open(a.config))
+    seed = int(dict(kv.split("=", 1) for kv in a.set).get("run.seed", cfg.get("run", {}).get("seed", 0)))
+    with open(os.environ["FAKE_RUN_LOG"], "a") as fh:   # every invocation, refused ones too
+        fh.write(f"{name} {os.environ.get('TI_CPU_MAX_NUM_THREADS', '-')} {tail} {seed}\\n")
     for kv in a.set:
         key, text = kv.split("=", 1)
         value = yaml.safe_load(text)
@@ -53,20 +59,33 @@ FAKE_RUN = textwrap.dedent('''
         for p in parents:
             node = node.setdefault(p, {})
         node[leaf] = value
+    run = cfg.get("run", {})
+    os.makedirs(a.out, exist_ok=True)
+    if int(run.get("replicates", 1)) > 1:   # like coupling.run: an ensemble, no summary.json
+        with open(os.path.join(a.out, "ensemble.json"), "w") as fh:
+            json.dump({"replicates": []}, fh)
+        sys.exit(0)
+    with open(os.path.join(a.out, "config.resolved.yaml"), "w") as fh:
+        yaml.safe_dump(cfg, fh)
     x, y = float(cfg["a"]["x"]), float(cfg["b"]["y"])
     if y == 99:                        # a run still going when the sweep is stopped
         import time
         time.sleep(120)
-    if y == 7:                         # a run that starts and dies (exit status 1, like a crash)
+    if y == 98 and name == "replicate_001" and not os.path.exists(os.environ.get("FAKE_RELEASE", "")):
+        import time                    # a replicate still going when the sweep is stopped
+        time.sleep(120)
+    if y == 7 or (y == 8 and name == "replicate_001"):   # dies (exit status 1, like a crash)
         print("RuntimeError: simulated crash", file=sys.stderr)
         sys.exit(1)
+    # noisy_kg: the bed's randomness, a normal draw of sd NOISE_KG from the run's seed
+    noisy = 1000.0 + 100.0 * x + y + NOISE_KG * random.Random(seed).gauss(0.0, 1.0)
     s = dict(status="ok", n_discs=300, wall_time_s=0.2, final_payload_kg=1000.0 + 100.0 * x + y,
-             fill_time_s=x * y, peaks={"drag_tension_N": {"value": 5e5 + x, "t_s": 0.1}})
-    os.makedirs(a.out, exist_ok=True)
+             fill_time_s=x * y, noisy_kg=noisy,
+             peaks={"drag_tension_N": {"value": 5e5 + x, "t_s": 0.1}})
     with open(os.path.join(a.out, "summary.json.tmp"), "w") as fh:
         json.dump(s, fh)
     os.replace(os.path.join(a.out, "summary.json.tmp"), os.path.join(a.out, "summary.json"))
-''')
+''').replace("NOISE_KG", repr(NOISE_KG))
 RESPONSES = ["final_payload_kg", "fill_time_s", "peaks.drag_tension_N.value"]
 
 
@@ -91,13 +110,14 @@ def fake_sweep(tmp_path, monkeypatch):
     monkeypatch.setenv("FAKE_RUN_LOG", str(log))  # inherited by the cluster's worker processes
     _write(tmp_path / "base.yaml", {"a": {"x": 0.0}, "b": {"y": 0.0}})
 
-    def make(y_levels, name="sweep_test.yaml"):
+    def make(y_levels, name="sweep_test.yaml", responses=RESPONSES, **extra):
         return _write(tmp_path / name, {
             "base_config": "base.yaml",
             "run_command": ["{python}", str(fake)],
             "design": {"kind": "factorial", "factors": {"a.x": [1.0, 2.0], "b.y": y_levels}},
-            "responses": RESPONSES,
+            "responses": list(responses),
             "timeout_s": 120,
+            **extra,
         })
 
     make.log = log
@@ -108,12 +128,22 @@ def _invocations(log: Path) -> list[str]:
     return [line.split()[0] for line in log.read_text().splitlines()]
 
 
+def _run_tails(log: Path) -> list[str]:
+    """``<run_id>/<replicate>`` (or ``runs/<run_id>``) of every invocation of the stand-in run."""
+    return [line.split()[2] for line in log.read_text().splitlines()]
+
+
+def _stat_columns(responses) -> list[str]:
+    return [f"{r}{s}" for r in responses for s in ("_std", "_ci95_lo", "_ci95_hi", "_n")]
+
+
 def test_factorial_on_local_cluster_then_resume(fake_sweep, tmp_path):
     cfg = fake_sweep([10, 20])
     out = tmp_path / "out"
     assert sw.main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
     header, rows = _read_csv(out / "sweep.csv")
-    assert header == ["run_id", "a.x", "b.y", *RESPONSES, *sw.STATUS_COLUMNS]
+    assert header == ["run_id", "a.x", "b.y", *RESPONSES, *_stat_columns(RESPONSES),
+                      "replicates", "failed_replicates", *sw.STATUS_COLUMNS]
     assert len(rows) == 4
     # every combination of the levels exactly once
     assert sorted((float(r["a.x"]), int(r["b.y"])) for r in rows) == \
@@ -125,6 +155,13 @@ def test_factorial_on_local_cluster_then_resume(fake_sweep, tmp_path):
         assert float(r["final_payload_kg"]) == summ["final_payload_kg"] == 1000.0 + 100.0 * x + y
         assert float(r["fill_time_s"]) == pytest.approx(x * y)
         assert float(r["peaks.drag_tension_N.value"]) == summ["peaks"]["drag_tension_N"]["value"]
+        # one run per point: n = 1, no spread and no interval; no replicate folders, no seed set
+        assert r["replicates"] == "1" and r["failed_replicates"] == ""
+        for resp in RESPONSES:
+            assert r[f"{resp}_n"] == "1"
+            assert r[f"{resp}_std"] == r[f"{resp}_ci95_lo"] == r[f"{resp}_ci95_hi"] == ""
+    assert not (out / "sweep_significance.csv").exists() and not (out / "sweep_replicates.json").exists()
+    assert {line.split()[3] for line in fake_sweep.log.read_text().splitlines()} == {"0"}
     assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(r["run_id"] for r in rows)
     calls = (fake_sweep.log.read_text().split("\n"))
     assert len(_invocations(fake_sweep.log)) == 4
@@ -241,6 +278,317 @@ def test_closing_the_cluster_ends_runs_in_flight(tmp_path):
     assert_process_ends(pid, 10, "run (outlived its cluster)", poll_s=0.1)
 
 
+# ----------------------------------------------------------------------------------------------
+# Replicates (issue 16)
+# ----------------------------------------------------------------------------------------------
+
+def _rule_seeds(base_seed: int, rid: str, n: int) -> list[int]:
+    """The seed rule of docs/SWEEPS.md, written out here: replicate_seeds of the point's seed."""
+    import numpy as np
+
+    from coupling.studies.replicates import replicate_seeds
+
+    word = np.random.SeedSequence(base_seed, spawn_key=(int(rid[4:], 16),)).generate_state(1, np.uint32)[0]
+    return replicate_seeds(int(word) & 0x7FFFFFFF, n)
+
+
+def _replicate_values(out: Path, rid: str, key: str) -> dict[str, float]:
+    """``{replicate: value of key}`` from the ok summaries on disk of design point ``rid``."""
+    vals = {}
+    for d in sorted((out / "runs" / rid).glob("replicate_*")):
+        f = d / "summary.json"
+        if f.exists():
+            vals[d.name] = float(lookup(json.loads(f.read_text()), key))
+    return vals
+
+
+def test_replicates_csv_columns_seeds_and_significance(fake_sweep, tmp_path):
+    """replicates: 3 on the stand-in: 4 points x 3 replicates = 12 runs (plus retries); sweep.csv's
+    mean, std, t-interval and n per response are those of the replicate summaries on disk; a
+    replicate that crashes twice is named in failed_replicates and left out of n; every run has
+    its own seed by the documented rule; sweep_significance.csv holds Welch's test of each of the
+    4 neighbouring pairs and flags the real 100 kg step of a.x."""
+    import numpy as np
+    from scipy import stats
+
+    resp = RESPONSES + ["noisy_kg"]
+    cfg = fake_sweep([8, 20], responses=resp, replicates=3)   # b.y = 8: replicate_001 crashes
+    out = tmp_path / "out"
+    assert sw.main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 1
+    header, rows = _read_csv(out / "sweep.csv")
+    assert header == ["run_id", "a.x", "b.y", *resp, *_stat_columns(resp), "replicates",
+                      "failed_replicates", *sw.STATUS_COLUMNS]
+    tails = _run_tails(fake_sweep.log)
+    assert len(tails) == 12 + 2                      # the two crashing replicates were retried once
+    manifest = json.loads((out / "sweep_replicates.json").read_text())
+    all_seeds = []
+    for r in rows:
+        rid, y = r["run_id"], int(r["b.y"])
+        names = [f"replicate_{k:03d}" for k in range(3)]
+        assert sorted(p.name for p in (out / "runs" / rid).iterdir()) == names
+        seeds = [yaml.safe_load((out / "runs" / rid / n / "config.resolved.yaml").read_text())["run"]["seed"]
+                 for n in names]
+        assert seeds == _rule_seeds(0, rid, 3) == list(manifest["points"][rid]["seeds"].values())
+        all_seeds += seeds
+        for n in names:   # each replicate is one run, not an ensemble of its own
+            resolved = yaml.safe_load((out / "runs" / rid / n / "config.resolved.yaml").read_text())
+            assert resolved["run"]["replicates"] == 1
+        assert r["replicates"] == "3"
+        if y == 8:
+            assert r["status"] == "partial" and r["failed_replicates"] == "replicate_001"
+            assert "replicate_001: failed" in r["error"] and "simulated crash" in r["error"]
+            assert tails.count(f"{rid}/replicate_001") == 2
+        else:
+            assert r["status"] == "ok" and r["failed_replicates"] == "" and r["error"] == ""
+        for key in resp:
+            vals = _replicate_values(out, rid, key)
+            assert sorted(vals) == [n for n in names if not (y == 8 and n == "replicate_001")]
+            x = np.array(list(vals.values()))
+            n = x.size
+            half = stats.t.ppf(0.975, n - 1) * x.std(ddof=1) / np.sqrt(n)
+            assert int(r[f"{key}_n"]) == n
+            assert float(r[key]) == pytest.approx(x.mean(), rel=1e-12)
+            assert float(r[f"{key}_std"]) == pytest.approx(x.std(ddof=1), rel=1e-9, abs=1e-9)
+            assert float(r[f"{key}_ci95_lo"]) == pytest.approx(x.mean() - half, rel=1e-12, abs=1e-9)
+            assert float(r[f"{key}_ci95_hi"]) == pytest.approx(x.mean() + half, rel=1e-12, abs=1e-9)
+        # the seed is the only thing that differs between replicates: noisy_kg spreads, the rest not
+        assert float(r["noisy_kg_std"]) > 0.0 and float(r["final_payload_kg_std"]) == 0.0
+    assert len(set(all_seeds)) == 12                  # no two runs of the sweep share a seed
+
+    header, sig = _read_csv(out / "sweep_significance.csv")
+    assert header == list(SIGNIFICANCE_COLUMNS)
+    assert len(sig) == 4 * len(resp)                  # (2-1)*2 + 2*(2-1) neighbouring pairs
+    by_id = {r["run_id"]: r for r in rows}
+    for t in sig:
+        a, b = by_id[t["run_id_a"]], by_id[t["run_id_b"]]
+        moved = [k for k in ("a.x", "b.y") if a[k] != b[k]]
+        assert moved == [t["factor"]] and float(a[t["factor"]]) < float(b[t["factor"]])
+        va = list(_replicate_values(out, a["run_id"], t["response"]).values())
+        vb = list(_replicate_values(out, b["run_id"], t["response"]).values())
+        assert (int(t["n_a"]), int(t["n_b"])) == (len(va), len(vb))
+        assert float(t["mean_difference"]) == pytest.approx(np.mean(vb) - np.mean(va), rel=1e-9, abs=1e-9)
+        if t["response"] == "noisy_kg":
+            p = stats.ttest_ind(vb, va, equal_var=False).pvalue
+            assert float(t["p_value"]) == pytest.approx(p, rel=1e-9)
+            if t["factor"] == "a.x":   # a 100 kg step against a spread of 3 kg: always found
+                assert t["significant"] == "True" and float(t["mean_difference"]) > 90.0
+    assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    # the same folder for one run per point would overwrite the replicates: refused, nothing changed
+    single = fake_sweep([8, 20], name="single.yaml", responses=resp)
+    before = (out / "sweep.csv").read_bytes()
+    assert sw.main([str(single), "--out", str(out), "--quiet"]) == 2
+    assert (out / "sweep.csv").read_bytes() == before and len(_run_tails(fake_sweep.log)) == 14
+
+
+def test_base_config_replicates_are_run_as_replicates(fake_sweep, tmp_path):
+    """A base config with run.replicates: 2 (before: each point's child ran an ensemble of its own,
+    which writes no summary.json, so every point was recorded failed): the sweep runs 2 replicates
+    per point, each a single run (--set run.replicates=1), and all are ok."""
+    _write(tmp_path / "base.yaml", {"a": {"x": 0.0}, "b": {"y": 0.0}, "run": {"replicates": 2, "seed": 5}})
+    cfg = fake_sweep([10, 20], responses=["noisy_kg"])
+    out = tmp_path / "out"
+    assert sw.main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    _, rows = _read_csv(out / "sweep.csv")
+    assert all(r["status"] == "ok" and r["replicates"] == "2" and r["noisy_kg_n"] == "2" for r in rows)
+    tails = _run_tails(fake_sweep.log)
+    assert sorted(tails) == sorted(f"{r['run_id']}/replicate_{k:03d}" for r in rows for k in range(2))
+    for r in rows:   # seeds from the base config's run.seed
+        logged = [int(line.split()[3]) for line in fake_sweep.log.read_text().splitlines()
+                  if line.split()[2].startswith(r["run_id"] + "/")]
+        assert sorted(logged) == sorted(_rule_seeds(5, r["run_id"], 2))
+        assert not (out / "runs" / r["run_id"] / "replicate_000" / "ensemble.json").exists()
+
+
+def test_replicates_stopped_midway_rerun_only_the_unfinished(fake_sweep, tmp_path, monkeypatch):
+    """SIGINT while the second replicate of each point runs: exit 130, sweep.csv shows each point
+    pending with the finished replicate's value (n = 1); the same command runs only those two
+    replicates; a changed base seed then reruns every replicate with its new seed."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    release = tmp_path / "release"
+    monkeypatch.setenv("FAKE_RELEASE", str(release))   # inherited by the runs
+    cfg = fake_sweep([98], responses=["noisy_kg"], replicates=2)   # b.y = 98: replicate_001 hangs
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "coupling.sweep", str(cfg), "--out", str(out),
+                             "--workers", "2", "--quiet"], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    t0 = time.monotonic()
+    while len(_run_tails(fake_sweep.log)) < 4 or len(list((out / "runs").glob("*/*/summary.json"))) < 2:
+        assert proc.poll() is None and time.monotonic() - t0 < 120, proc.stderr.read() if proc.poll() else ""
+        time.sleep(0.1)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    # no traceback of the sweep's own (a Dask worker may log a heartbeat cut off by the shutdown)
+    assert "KeyboardInterrupt" not in err and "coupling/studies" not in err, err
+    _, rows = _read_csv(out / "sweep.csv")
+    assert len(rows) == 2
+    for r in rows:
+        assert r["status"] == "pending" and "1 of 2 replicates" in r["error"]
+        assert r["noisy_kg_n"] == "1" and r["noisy_kg_std"] == ""
+        assert (out / "runs" / r["run_id"] / "replicate_000" / "summary.json").exists()
+        assert not (out / "runs" / r["run_id"] / "replicate_001" / "summary.json").exists()
+    first = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/replicate_000/summary.json")}
+
+    release.touch()
+    n_before = len(_run_tails(fake_sweep.log))
+    assert sw.main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    again = _run_tails(fake_sweep.log)[n_before:]
+    assert sorted(again) == sorted(f"{r['run_id']}/replicate_001" for r in rows)
+    assert first == {p: p.stat().st_mtime_ns for p in first}      # the finished ones untouched
+    _, rows = _read_csv(out / "sweep.csv")
+    assert all(r["status"] == "ok" and r["noisy_kg_n"] == "2" for r in rows)
+    assert len(_read_csv(out / "sweep_significance.csv")[1]) == 1  # one pair (a.x), one response
+
+    assert sw.main([str(cfg), "--out", str(out), "--quiet"]) == 0  # complete: nothing runs
+    assert len(_run_tails(fake_sweep.log)) == n_before + 2
+
+    _write(tmp_path / "base.yaml", {"a": {"x": 0.0}, "b": {"y": 0.0}, "run": {"seed": 11}})
+    assert sw.main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    assert len(_run_tails(fake_sweep.log)) == n_before + 2 + 4     # another seed: all four again
+    for r in rows:
+        got = [yaml.safe_load((out / "runs" / r["run_id"] / f"replicate_{k:03d}" / "config.resolved.yaml")
+                              .read_text())["run"]["seed"] for k in range(2)]
+        assert got == _rule_seeds(11, r["run_id"], 2) != _rule_seeds(0, r["run_id"], 2)
+
+
+def _points(factors: dict) -> list:
+    keys = list(factors)
+    return [Point(run_id(tuple(zip(keys, c))), tuple(zip(keys, c)))
+            for c in itertools.product(*factors.values())]
+
+
+def test_significance_table_finds_real_differences_and_keeps_its_level():
+    """Neighbours of a 2 x 3 factorial are the 7 pairs one level step apart in one factor (no
+    diagonals, no two-step pairs); a 10-sd shift in a is flagged in every a pair; over many
+    draws of two points from one distribution the fraction flagged is the level (0.05), and the
+    p-values are about uniform (a fifth below 0.2); a 1-sd shift at n = 20 is found most of the
+    time (power); one value per point is no test, two constant equal points not significant."""
+    import numpy as np
+    from scipy import stats
+
+    pts = _points({"a": [2.0, 1.0], "b": ["soft", "hard", "wet"]})  # a listed high-low: ordered up
+    pairs = neighbour_pairs(pts, ["a", "b"])
+    assert len(pairs) == 7
+    for f, p, q in pairs:
+        lp, lq = dict(p.levels), dict(q.levels)
+        other = "b" if f == "a" else "a"
+        assert lp[other] == lq[other]
+        if f == "a":
+            assert (lp["a"], lq["a"]) == (1.0, 2.0)
+        else:
+            order = ["soft", "hard", "wet"]
+            assert order.index(lq["b"]) == order.index(lp["b"]) + 1
+
+    rng = np.random.default_rng(1)
+    samples = {p.run_id: {"y": list(10.0 * dict(p.levels)["a"] + rng.normal(0.0, 1.0, 5)),
+                          "z": list(rng.normal(0.0, 1.0, 5)), "one": [1.0], "flat": [2.0, 2.0]}
+               for p in pts}
+    table = significance_table(pts, ["a", "b"], ["y", "z", "one", "flat"], samples, level=0.05)
+    assert len(table) == 7 * 4
+    for t in table:
+        a, b = samples[t["run_id_a"]][t["response"]], samples[t["run_id_b"]][t["response"]]
+        assert t["mean_difference"] == pytest.approx(np.mean(b) - np.mean(a))
+        if t["response"] == "y" and t["factor"] == "a":
+            assert t["significant"] is True and t["p_value"] < 1e-3 and t["mean_difference"] > 5.0
+        if t["response"] in ("y", "z"):
+            assert t["p_value"] == pytest.approx(stats.ttest_ind(b, a, equal_var=False).pvalue)
+        if t["response"] == "one":    # one value per point: nothing to test
+            assert t["significant"] is None and t["p_value"] is None and t["n_a"] == 1
+        if t["response"] == "flat":   # no spread and no difference
+            assert t["significant"] is False and t["mean_difference"] == 0.0
+
+    two = _points({"a": [0, 1]})
+    draws = 2000
+    flagged = below_02 = power = 0
+    for _ in range(draws):
+        same = {p.run_id: {"y": list(rng.normal(5.0, 2.0, 6))} for p in two}
+        t = significance_table(two, ["a"], ["y"], same, level=0.05)[0]
+        flagged += t["significant"]
+        below_02 += t["p_value"] < 0.2
+    for _ in range(300):
+        shifted = {p.run_id: {"y": list(rng.normal(dict(p.levels)["a"], 1.0, 20))} for p in two}
+        power += significance_table(two, ["a"], ["y"], shifted, level=0.05)[0]["significant"]
+    # under no difference the p-values are about uniform: the false-positive rate is the level
+    assert abs(flagged / draws - 0.05) < 4.0 * np.sqrt(0.05 * 0.95 / draws) + 0.005
+    assert abs(below_02 / draws - 0.2) < 4.0 * np.sqrt(0.2 * 0.8 / draws) + 0.01
+    assert power / 300 > 0.75           # Welch at n = 20, d = 1: power about 0.87
+
+
+def test_point_intervals_place_each_point_at_its_level():
+    rows = [{"a": a, "y": 3.0 * a + i, "y_ci95_lo": 3.0 * a + i - 0.5, "y_ci95_hi": 3.0 * a + i + 0.5,
+             "status": "ok" if i < 2 else "partial"} for a in (1.0, 2.0) for i in range(3)]
+    rows.append({"a": 2.0, "y": 9.0, "y_ci95_lo": None, "y_ci95_hi": None, "status": "ok"})  # n = 1
+    rows.append({"a": 1.0, "y": None, "y_ci95_lo": None, "y_ci95_hi": None, "status": "failed"})
+    bars = point_intervals(rows, "a", "y")
+    assert len(bars) == 6
+    for x, m, lo, hi in bars:
+        level = round(x)
+        assert abs(x - level) <= 0.15 + 1e-12          # within 0.3 of the level spacing
+        assert lo == pytest.approx(m - 0.5) and hi == pytest.approx(m + 0.5)
+        assert round(m - 3.0 * level) in (0, 1, 2)
+    assert len({x for x, *_ in bars}) == 6             # no two bars on top of each other
+
+
+@pytest.mark.parametrize("extra, base_run, key", [
+    ({"replicates": 0}, None, "replicates"),
+    ({"replicates": 2.5}, None, "replicates"),
+    ({"replicates": 2.0}, None, "replicates"),
+    ({"replicates": "two"}, None, "replicates"),
+    ({"replicates": True}, None, "replicates"),
+    ({"replicates": 1001}, None, "replicates"),
+    ({"significance_level": 0.0}, None, "significance_level"),
+    ({"significance_level": 1.0}, None, "significance_level"),
+    ({"significance_level": 1.5}, None, "significance_level"),
+    ({"significance_level": "0.05"}, None, "significance_level"),
+    ({"replicates": 3}, {"replicates": 2}, "run.replicates is 2"),   # two counts that disagree
+    ({}, {"replicates": 0}, "run.replicates"),
+    ({}, {"replicates": "four"}, "run.replicates"),
+    ({"replicates": 2}, {"seed": -1}, "run.seed"),
+    ({"replicates": 2, "set": {"run.seed": 1.5}}, None, "set.run.seed"),
+])
+def test_bad_replicates_exit_2_names_key_writes_nothing(tmp_path, capsys, extra, base_run, key):
+    _write(tmp_path / "base.yaml", {"a": {"x": 0.0}, **({"run": base_run} if base_run else {})})
+    path = _write(tmp_path / "s.yaml", {"base_config": "base.yaml",
+                                        "design": {"kind": "factorial", "factors": {"a.x": [1.0, 2.0]}},
+                                        **extra})
+    assert sw.main([str(path), "--out", str(tmp_path / "o")]) == 2
+    assert key in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_replicates_is_not_a_factor_and_columns_do_not_collide(tmp_path):
+    _write(tmp_path / "base.yaml", {})
+    good = {"base_config": "base.yaml", "design": {"kind": "factorial", "factors": {"a.x": [1, 2]}}}
+    with pytest.raises(ConfigError, match="run.replicates cannot be a factor"):
+        load_sweep(_write(tmp_path / "s1.yaml", dict(good, design={
+            "kind": "factorial", "factors": {"run.replicates": [1, 2]}})))
+    with pytest.raises(ConfigError, match="two columns"):
+        load_sweep(_write(tmp_path / "s2.yaml", dict(good, responses=["y", "y_n"])))
+    # replicates with the same count in both places, or 1 in the base config, are fine
+    _write(tmp_path / "base.yaml", {"run": {"replicates": 1}})
+    assert load_sweep(_write(tmp_path / "s3.yaml", dict(good, replicates=4))).replicates == 4
+
+
+def test_seeds_depend_on_the_point_not_its_position():
+    """Adding a level keeps every other point's seeds; a larger N keeps the first replicates."""
+    small = _points({"a.x": [1, 2]})
+    big = _points({"a.x": [0, 1, 2]})
+    s2 = sweep_seeds([(p.run_id, 0) for p in small], 3)
+    s3 = sweep_seeds([(p.run_id, 0) for p in big], 3)
+    for rid, seeds in s2.items():
+        assert s3[rid] == seeds
+    s5 = sweep_seeds([(p.run_id, 0) for p in small], 5)
+    assert all(s5[rid][:3] == s2[rid] for rid in s2)
+    assert len({s for v in s3.values() for s in v}) == 9
+    assert sweep_seeds([(p.run_id, 1) for p in small], 3) != s2   # the base seed matters
+
+
 def test_run_ids_are_stable_and_distinct():
     a = run_id([("a.x", 1.0), ("b.y", 10)])
     assert a == run_id([("b.y", 10), ("a.x", 1.0)])  # key order does not matter
@@ -311,7 +659,10 @@ def test_unknown_key_and_missing_base_are_errors(tmp_path):
 def test_shipped_sweep_configs_parse():
     for name in ("sweep.yaml", "sweep_smoke.yaml"):
         s = load_sweep(REPO / "configs" / name)
-        assert len(s.points) >= 4 and s.base_config.is_file()
+        assert len(s.points) >= 4 and s.base_config.is_file() and s.replicates == 1
+    rep = load_sweep(REPO / "configs" / "sweep_smoke_replicates.yaml")
+    assert rep.replicates == 2 and len(rep.points) == 2 and rep.base_config.is_file()
+    assert all(len(set(p.seeds)) == 2 for p in rep.points)
     smoke = load_sweep(REPO / "configs" / "sweep_smoke.yaml")
     assert smoke.config.design.kind == "factorial" and len(smoke.points) == 4
     assert [len(v) for v in smoke.config.design.factors.values()] == [2, 2]
@@ -361,3 +712,62 @@ def test_real_sweep_smoke(tmp_path):
         assert r["status"] == "failed" and r["attempts"] == "1"
         assert "exit status 2" in r["error"] and "drive.drag_speed_m_s" in r["error"]
         assert not (out / "runs" / r["run_id"]).exists()       # the refused run wrote nothing
+
+
+def test_real_sweep_smoke_replicates(tmp_path):
+    """configs/sweep_smoke_replicates.yaml with the real coupling.run: 2 drag speeds x 2 replicates,
+    four runs on four beds of their own seeds; sweep.csv's statistics are those of the replicates'
+    summaries, the bed (the seed) spreads its bulk density, the drag speed moves the drag energy on
+    every bed, the significance table is Welch's test of the two points; a rerun runs nothing."""
+    import numpy as np
+    from scipy import stats
+
+    cfg = REPO / "configs" / "sweep_smoke_replicates.yaml"
+    out = tmp_path / "out"
+    rc = sw.main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"])
+    sweep = load_sweep(cfg)
+    _, rows = _read_csv(out / "sweep.csv")
+    assert rc == 0 and len(rows) == 2, [r["error"] for r in rows]
+    beds, values = [], {}
+    for r, p in zip(rows, sweep.points):
+        assert r["run_id"] == p.run_id and r["status"] == "ok"
+        assert r["replicates"] == "2" and r["failed_replicates"] == ""
+        summaries = []
+        for k, seed in enumerate(p.seeds):
+            d = out / "runs" / p.run_id / f"replicate_{k:03d}"
+            resolved = yaml.safe_load((d / "config.resolved.yaml").read_text())
+            assert resolved["run"]["seed"] == seed and resolved["run"]["replicates"] == 1
+            assert float(lookup(resolved, "drive.drag_speed_m_s")) == float(r["drive.drag_speed_m_s"])
+            beds.append(np.load(d / "bed_initial.npz")["x_m"])
+            summaries.append(json.loads((d / "summary.json").read_text()))
+        for resp in sweep.config.responses:
+            x = np.array([float(lookup(s, resp)) for s in summaries])
+            values[(p.run_id, resp)] = x
+            half = stats.t.ppf(0.975, 1) * x.std(ddof=1) / np.sqrt(2)
+            assert r[f"{resp}_n"] == "2"
+            assert float(r[resp]) == pytest.approx(x.mean(), rel=1e-12)
+            assert float(r[f"{resp}_ci95_lo"]) == pytest.approx(x.mean() - half, rel=1e-9, abs=1e-9)
+            assert float(r[f"{resp}_ci95_hi"]) == pytest.approx(x.mean() + half, rel=1e-9, abs=1e-9)
+        # another seed is another bed (the same lattice, jittered and sized afresh): its packing differs
+        assert float(r["bed_bulk_density_kg_m3_std"]) > 0.0
+    for i in range(len(beds)):          # four beds, no two alike
+        for j in range(i):
+            assert beds[i].shape != beds[j].shape or not np.allclose(beds[i], beds[j])
+    slow, fast = sorted(rows, key=lambda r: float(r["drive.drag_speed_m_s"]))
+    # more haul-in speed, more drag energy in the same window, on every bed
+    assert values[(fast["run_id"], "drag_energy_J")].min() > values[(slow["run_id"], "drag_energy_J")].max()
+
+    _, sig = _read_csv(out / "sweep_significance.csv")
+    assert len(sig) == len(sweep.config.responses)      # one pair of neighbours
+    for t in sig:
+        assert (t["run_id_a"], t["run_id_b"]) == (slow["run_id"], fast["run_id"])
+        assert t["n_a"] == t["n_b"] == "2"
+        a, b = values[(slow["run_id"], t["response"])], values[(fast["run_id"], t["response"])]
+        if np.std(a) > 0 or np.std(b) > 0:
+            p = stats.ttest_ind(b, a, equal_var=False).pvalue
+            assert float(t["p_value"]) == pytest.approx(p, rel=1e-9)
+            assert t["significant"] == str(bool(p < 0.05))
+
+    assert sw.main([str(cfg), "--out", str(out), "--quiet"]) == 0
+    _, again = _read_csv(out / "sweep.csv")
+    assert all(r["attempts"] == "0" and r["status"] == "ok" for r in again)  # nothing new was run

@@ -1,5 +1,6 @@
 """The sweep's config and design: ``SweepConfig`` (the sweep YAML), the design points of a full
-factorial or a Latin-hypercube sample, and their stable run ids (docs/SWEEPS.md)."""
+factorial or a Latin-hypercube sample, their stable run ids, and the replicates of each point with
+their seeds (:mod:`coupling.studies.sweep_replicates`; docs/SWEEPS.md)."""
 from __future__ import annotations
 
 import hashlib
@@ -12,13 +13,24 @@ from typing import Any, Literal, Sequence
 
 from pydantic import Field, model_validator
 
+from coupling.core.config import RunSection
 from coupling.studies.study_config import (DEFAULT_RUN_COMMAND, ConfigError, Scalar, SetValue, StudyModel,
-                                           parse_study)
+                                           load_yaml_mapping, lookup, parse_study)
+from coupling.studies.sweep_replicates import stat_columns, sweep_seeds
 
 DEFAULT_RESPONSES = (
     "fill_time_s", "final_payload_kg", "specific_energy_kWh_per_bcm",
     "peaks.drag_tension_N.value", "peaks.hoist_tension_N.value",
 )
+REPLICATE_COLUMNS = ("replicates", "failed_replicates")
+STATUS_COLUMNS = ("status", "error", "wall_time_s", "attempts", "run_dir")
+
+
+def csv_columns(factor_keys: Sequence[str], responses: Sequence[str]) -> list[str]:
+    """The header of sweep.csv: run id, factors, responses (the mean over a point's replicates),
+    each response's statistics (``<r>_std, <r>_ci95_lo, <r>_ci95_hi, <r>_n``), replicates, status."""
+    return ["run_id", *factor_keys, *responses, *stat_columns(responses), *REPLICATE_COLUMNS,
+            *STATUS_COLUMNS]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -71,13 +83,21 @@ class SweepConfig(StudyModel):
     retries: int = Field(1, ge=0, le=5)
     workers: int = Field(2, ge=1, le=1024)
     threads_key: str | None = Field("run.cpu_threads", min_length=1)
+    # None: run.replicates of the base config (or of ``set``), else 1; strict: 2.0 or "2" is refused
+    replicates: int | None = Field(None, ge=1, le=1000, strict=True,
+                                   description="coupled runs per design point, each from its own seed")
+    significance_level: float = Field(0.05, gt=0.0, lt=1.0, strict=True,
+                                      description="level of the Welch t-tests between neighbouring points")
 
 
 @dataclass(frozen=True)
 class Point:
-    """One design point: its stable id and its factor levels in design order."""
+    """One design point: its stable id, its factor levels in design order and, with replicates,
+    the base seed and the seed of each replicate (empty with one run per point)."""
     run_id: str
     levels: tuple[tuple[str, Any], ...]
+    base_seed: int | None = None
+    seeds: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -87,6 +107,7 @@ class Sweep:
     config: SweepConfig
     factor_keys: tuple[str, ...]
     points: tuple[Point, ...]
+    replicates: int = 1          # runs per design point (the sweep's or the base config's)
 
 
 def run_id(levels: Sequence[tuple[str, Any]]) -> str:
@@ -126,6 +147,51 @@ def design_points(design: DesignSpec) -> tuple[tuple[str, ...], list[Point]]:
     return keys, points
 
 
+def _run_value(key: str, cfg: SweepConfig, base_raw: dict, base: Path) -> tuple[Any, str | None]:
+    """(value, where) of ``key`` for every run: the sweep's ``set``, else the base config; where is
+    None when neither gives it."""
+    if key in cfg.set:
+        return cfg.set[key], f"set.{key}"
+    value = lookup(base_raw, key)
+    return (value, f"base_config {str(base)!r}: {key}") if value is not None else (None, None)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def replicate_count(path: Path, cfg: SweepConfig, keys: Sequence[str], base_raw: dict, base: Path) -> int:
+    """Runs per design point: the sweep's ``replicates``, else ``run.replicates`` of ``set`` or the
+    base config, else 1; ConfigError when the two disagree, or run.replicates is a factor."""
+    if "run.replicates" in keys:
+        raise ConfigError(f"{path}: design: run.replicates cannot be a factor; give the runs per design "
+                          "point as the sweep's replicates key")
+    run_n, where = _run_value("run.replicates", cfg, base_raw, base)
+    if where is not None and not (_is_int(run_n) and 1 <= run_n <= 1000):
+        raise ConfigError(f"{path}: {where}: must be an integer, 1 <= value <= 1000 (got {run_n!r})")
+    if cfg.replicates is None:
+        return run_n if where is not None else 1
+    if where is not None and run_n not in (1, cfg.replicates):
+        raise ConfigError(f"{path}: replicates: {cfg.replicates}, but {where} is {run_n}; give the "
+                          "replicates per design point in one place (the sweep's replicates key, or "
+                          "run.replicates of the base config)")
+    return cfg.replicates
+
+
+def _base_seed(path: Path, point: Point, cfg: SweepConfig, base_raw: dict, base: Path) -> int:
+    """The run.seed design point ``point`` starts from: its level, the set, the base config or the default."""
+    levels = dict(point.levels)
+    if "run.seed" in levels:
+        seed, where = levels["run.seed"], "design: run.seed"
+    else:
+        seed, where = _run_value("run.seed", cfg, base_raw, base)
+        if where is None:
+            return int(RunSection.model_fields["seed"].default)
+    if not (_is_int(seed) and 0 <= seed <= 2**31 - 1):
+        raise ConfigError(f"{path}: {where}: must be an integer, 0 <= value <= 2147483647 (got {seed!r})")
+    return seed
+
+
 def load_sweep(path: Path) -> Sweep:
     """Parse and check a sweep YAML; :class:`ConfigError` names the bad key."""
     path = Path(path)
@@ -135,4 +201,16 @@ def load_sweep(path: Path) -> Sweep:
     if clash:
         raise ConfigError(f"{path}: set: {sorted(clash)} are also design factors; give each "
                           "key in one place")
-    return Sweep(path, base, cfg, keys, tuple(points))
+    cols = csv_columns(keys, cfg.responses)
+    twice = sorted({c for c in cols if cols.count(c) > 1})
+    if twice:
+        raise ConfigError(f"{path}: responses: {twice} would be two columns of sweep.csv (a response "
+                          "repeated, or named like a factor, a status column or another response's "
+                          "statistics column)")
+    base_raw = load_yaml_mapping(base)
+    n = replicate_count(path, cfg, keys, base_raw, base)
+    if n > 1:
+        bases = {p.run_id: _base_seed(path, p, cfg, base_raw, base) for p in points}
+        seeds = sweep_seeds(bases.items(), n)
+        points = [Point(p.run_id, p.levels, bases[p.run_id], tuple(seeds[p.run_id])) for p in points]
+    return Sweep(path, base, cfg, keys, tuple(points), n)
