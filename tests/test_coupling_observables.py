@@ -8,7 +8,7 @@ import pytest
 
 from coupling.core.config import load_config, mechanism_dict
 from coupling.core.loop import LoopCounters
-from coupling.core.observables import Observables, segment_distances
+from coupling.core.observables import paper_rope_lines, segment_distances
 from coupling.core.result import RunResult, Timings
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -27,9 +27,8 @@ def test_rope_lines_end_at_the_hitches_of_the_rigging_link():
     import mechanism as mech
 
     model = _model()
-    obs = Observables(None, np.zeros(0), np.zeros(0), 1.0, np.zeros((0, 2, 2)), model)
     pose = mech.Stepper(model).bucket_pose(mech.Stepper(model).initial_state())
-    (b, h), (f, d), (d2, h2) = obs.rope_lines(pose)
+    (b, h), (f, d), (d2, h2) = paper_rope_lines(model, pose)
     assert np.array_equal(d, d2) and np.array_equal(h, h2)
     assert np.allclose(b, model.boom_point_m) and np.allclose(f, model.fairlead_m)
     th5 = pose.angle_rad - model.bucket_angle_offset_rad

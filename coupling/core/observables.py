@@ -1,6 +1,6 @@
 """A row's coupling columns, read off the DEM state and the last exchange (docs/COUPLING.md):
 payload, discs in contact outside the payload region, tooth tip, overlaps, the bed's energies;
-and the rope lines drawn in the GIF.
+and the paper model's rope lines drawn in the GIF.
 
 Everything is host-side numpy on arrays the engine returns (``positions()``, ``energies()``);
 nothing here steps or changes the simulation.
@@ -64,21 +64,21 @@ class Observables:
 
     geo: the bucket section (bucket frame); masses_kg, radii_m: the discs' (constant in a run);
     bulk_density_kg_m3: the settled bed's (bank volume = mass / bulk density); walls_m: the bed's
-    static segments (S, 2, 2), world frame; model: the mechanism model (rope attachment points)."""
+    static segments (S, 2, 2), world frame.  The rope lines drawn in the GIF are the front end's
+    (``rope_lines`` of the adapters; the paper model's: :func:`paper_rope_lines`)."""
 
     def __init__(self, geo: BucketGeometry, masses_kg: np.ndarray, radii_m: np.ndarray,
-                 bulk_density_kg_m3: float, walls_m: np.ndarray, model):
+                 bulk_density_kg_m3: float, walls_m: np.ndarray):
         self.geo = geo
         self.masses_kg = masses_kg
         self.radii_m = radii_m
         self.bulk_density_kg_m3 = float(bulk_density_kg_m3)
         self.walls_m = np.asarray(walls_m, dtype=float)
-        self.model = model
 
     @classmethod
-    def for_bed(cls, geo, sim, bed, spec, model) -> "Observables":
+    def for_bed(cls, geo, sim, bed, spec) -> "Observables":
         return cls(geo, sim.masses(), sim.radii(), bed.bulk_density_kg_m3,
-                   np.array(bed_walls(spec), dtype=float), model)
+                   np.array(bed_walls(spec), dtype=float))
 
     # ---------------------------------------------------------------- frames
     def bucket_segments_world(self, pose) -> np.ndarray:
@@ -146,10 +146,6 @@ class Observables:
             return None
         return int(near[np.argmax(ov)]), float(ov.max())
 
-    # ---------------------------------------------------------------- drawing
-    def rope_lines(self, pose) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The paper model's rope lines for the bucket at ``pose`` (:func:`paper_rope_lines`)."""
-        return paper_rope_lines(self.model, pose)
 
 
 def paper_rope_lines(m, pose) -> list[tuple[np.ndarray, np.ndarray]]:

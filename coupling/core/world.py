@@ -128,7 +128,7 @@ def build_world(cfg: CouplingConfig, model, resume_from: Path | None = None) -> 
     dem_build_s = time.perf_counter() - t0
     if physical:
         _check_physical_dt(model, float(sim.dt) * cfg.coupling.exchange_every)
-    obs = Observables.for_bed(geo, sim, bed, spec, paper)
+    obs = Observables.for_bed(geo, sim, bed, spec)
     if resume_from is None:
         _check_clear(obs, sim.positions(), pose0)
     dem = BucketBody(sim, body)
