@@ -153,3 +153,21 @@ def test_the_shipped_ladder_has_three_radii_at_ratio_two_and_replicates():
     assert len(r) >= 3 and cfg.replicates >= 3 and base.is_file()
     assert all(math.isclose(a / b, 2.0) for a, b in zip(r, r[1:]))
     parse_study(REPO / "configs" / "converge_smoke.yaml", ConvergeConfig, "convergence")
+
+
+def test_the_validation_cases_read_the_ladder(tmp_path, taichi_runtime):
+    """coupling.validate's ensemble-ladder cases measure the finest pair of a converge.json."""
+    from coupling.studies.validate import main as validate
+
+    path, _ = _config(tmp_path)
+    out = tmp_path / "out"
+    assert main([str(path), "--out", str(out), "--quiet"]) == 0
+    rep = tmp_path / "report"
+    validate(["--quick", "--out", str(rep), "--cases", "convergence.ensemble",
+              "--converge-json", str(out / "converge.json")])
+    cases = {c["id"]: c for c in json.loads((rep / "validation" / "results.json").read_text())["cases"]}
+    f = lambda r: 10.0 + 3.0e3 * r ** 1.5          # noqa: E731  (the stand-in's means)
+    assert cases["convergence.ensemble_change"]["measured"] == pytest.approx(abs(f(0.01) - f(0.02)) / f(0.01))
+    assert cases["convergence.ensemble_change"]["status"] == "fail"          # 0.31 > 0.10
+    assert cases["convergence.ensemble_agreement"]["measured"] < 0.05        # 1 % spread: significant
+    assert "Richardson" in cases["convergence.ensemble_change"]["note"]

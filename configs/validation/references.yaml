@@ -290,3 +290,15 @@ physical.fill_at_3_bucket_lengths:
   value: 0.8
   unit: "-"
   why_tolerance: "a full bucket is fill factor ~0.9-1.0 (the Marion 8050 record: 0.95 bank m^3 per rated m^3); 0.8 allows for the 2-D section"
+convergence.ensemble_change:
+  source: "Self-convergence over replicate ensembles (Roache 1998): |mean_fine - mean_coarse| / |mean_fine| of the bench cut's mean cutting resistance at the two finest radii of `python -m coupling.converge configs/converge.yaml`"
+  compare: upper_bound
+  value: 0.10
+  unit: "-"
+  why_tolerance: "issue 16/18: within 10 % between the finest two radii (or agreeing within their intervals: convergence.ensemble_agreement)"
+convergence.ensemble_agreement:
+  source: "Welch's unequal-variance t-test (Welch 1947) of the two finest radii's ensembles (scipy.stats.ttest_ind_from_stats): the two agree within their 95 % intervals when the difference is not significant at 5 %"
+  compare: lower_bound
+  value: 0.05
+  unit: "-"
+  why_tolerance: "the 95 % level of the ensembles' t intervals; a small ensemble passes easily: read it with its n and convergence.ensemble_change"

@@ -52,8 +52,10 @@ FAMILY_NOTES = {
     "cutting": "A vertical blade moves at 0.2 m/s through a bed settled with the bench's disc parameters "
                "(density 2200 kg/m^3, restitution 0.3, friction 0.5, rolling friction 0.05) at a smaller "
                "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d.",
-    "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, and the bench cut "
-                   "of `python -m coupling.scaling` from its scaling.csv.",
+    "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, the bench cut "
+                   "of `python -m coupling.scaling` from its scaling.csv, and the bench cut over replicate "
+                   "ensembles at three or more radii from `python -m coupling.converge` (converge.json: "
+                   "means with t intervals, Welch's test of the finest two, Richardson where monotone).",
     "coupled": "The coupled run `python -m coupling.run` (configs/smoke_carry.yaml with --quick, "
                "configs/bench_carry.yaml otherwise, or --coupled-run DIR), checked from its timeseries.csv and "
                "summary.json: the bench cut, then the operating schedule (config section `schedule`) hauls the "
@@ -80,6 +82,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--coupled-run", help="an existing coupling.run folder for case 6 (default: run "
                                          "configs/smoke_carry.yaml with --quick, configs/bench_carry.yaml otherwise)")
     p.add_argument("--coupled-config", help="coupled-run config to run for case 6")
+    p.add_argument("--converge-json", help="converge.json of `python -m coupling.converge` for case 5's "
+                                           "ensemble ladder (default: runs/converge/converge.json)")
     p.add_argument("--paper-config", help="mechanism config for case 1 (default configs/marion7620.yaml)")
     p.add_argument("--arch", default="cpu", help="Taichi arch for the DEM cases (default cpu)")
     p.add_argument("--update", action="store_true",
@@ -127,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="validate_") as work:
         ctx = Context(quick=a.quick, fig_dir=fig_dir, work_dir=Path(work),
                       options={"scaling_csv": a.scaling_csv, "coupled_run": a.coupled_run,
+                               "converge_json": a.converge_json,
                                "coupled_config": a.coupled_config, "paper_config": a.paper_config},
                       log=lambda s: print(s, flush=True))
         results = run_cases(ctx, refs, a.cases)

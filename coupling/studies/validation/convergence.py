@@ -96,3 +96,43 @@ def scaling_study(ctx: Context) -> dict[str, Measured]:
     m = _measure(radii, forces, run, "mean cutting resistance [N]", ctx.fig_dir / "convergence_scaling.png",
                  "Bench cutting resistance per rung of the scaling study")
     return {"convergence.scaling_study": m}
+
+
+@case_group("convergence", [
+    ("convergence.ensemble_change", "Bench cut over replicate ensembles: relative change between the two finest radii"),
+    ("convergence.ensemble_agreement", "Bench cut over replicate ensembles: Welch p of the two finest radii"),
+])
+def ensemble_ladder(ctx: Context) -> dict[str, Measured]:
+    """From ``python -m coupling.converge configs/converge.yaml`` (``--converge-json``, default
+    ``runs/converge/converge.json``): the finest two radii's ensemble means of the mean cutting
+    resistance, their relative change (against the tolerance) and Welch's p (the two agree within
+    their intervals when the difference is not significant), with the Richardson estimate noted."""
+    import json
+
+    path = Path(ctx.options.get("converge_json") or REPO / "runs" / "converge" / "converge.json")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found: run `python -m coupling.converge configs/converge.yaml` "
+                                "(hours on 2 cores) or pass --converge-json")
+    res = json.loads(path.read_text())
+    q = res["quantities"]["mean_cutting_resistance_N"]
+    pair, rich = q["finest_pair"], q["richardson"]
+    shown = path.resolve()
+    run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+           "radii_m": res["radii_m"], "replicates": res["replicates"], "duration_s": res["duration_s"],
+           "per_radius": q["per_radius"], "verdict": pair.get("verdict")}
+    note = ("Richardson: order p = {:.2f}, limit {:.4g} N".format(rich["order_p"], rich["extrapolated"])
+            if "extrapolated" in rich else f"no Richardson estimate: {rich.get('reason')}")
+    fig, ax = plotting.new()
+    per = q["per_radius"]
+    r = [p["disc_radius_m"] for p in per]
+    m = np.array([p["mean"] if p["mean"] is not None else np.nan for p in per], float)
+    lo = np.array([p["ci95_lo"] if p["ci95_lo"] is not None else np.nan for p in per], float)
+    hi = np.array([p["ci95_hi"] if p["ci95_hi"] is not None else np.nan for p in per], float)
+    ax[0, 0].errorbar(r, m, yerr=[m - lo, hi - m], fmt="o-", capsize=4)
+    ax[0, 0].set_xscale("log"); ax[0, 0].invert_xaxis()
+    ax[0, 0].set_xlabel("disc radius [m]"); ax[0, 0].set_ylabel("mean cutting resistance [N]")
+    fig_path = plotting.save(fig, ctx.fig_dir / "convergence_ensemble.png")
+    return {
+        "convergence.ensemble_change": Measured(pair.get("relative_change"), dict(run), figures=[fig_path], note=note),
+        "convergence.ensemble_agreement": Measured(pair.get("welch_p"), dict(run), figures=[fig_path], note=note),
+    }
