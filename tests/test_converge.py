@@ -58,6 +58,9 @@ def test_finest_pair_flags_a_real_difference_and_not_noise():
     noisy = finest_pair(rows(_ens(100.0, 60.0, 3), _ens(130.0, 60.0, 3)), "q", rel_tol=0.10)
     assert not noisy["within_tolerance"] and not noisy["significant"]
     assert noisy["verdict"].startswith("not shown converged")
+    # no spread at all (e.g. an empty bucket in every replicate): equal means agree
+    zero = finest_pair(rows(_ens(0.0, 0.0, 3), _ens(0.0, 0.0, 3)), "q")
+    assert zero["relative_change"] == 0.0 and zero["welch_p"] == 1.0 and zero["verdict"].startswith("converged")
     # Welch's p against scipy on the samples themselves
     from scipy.stats import ttest_ind
 

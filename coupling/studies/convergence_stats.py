@@ -46,7 +46,7 @@ def finest_pair(rows: Sequence[Mapping], q: str, level: float = LEVEL, rel_tol: 
     if sa is None or sb is None:
         return {**out, "verdict": f"{q}: not measured at the two finest radii"}
     ma, mb = float(sa["mean"]), float(sb["mean"])
-    rel = abs(mb - ma) / abs(mb) if mb != 0 else math.inf
+    rel = 0.0 if ma == mb else (abs(mb - ma) / abs(mb) if mb != 0 else math.inf)
     out.update(coarse_mean=ma, fine_mean=mb, coarse_ci95=sa.get("ci95"), fine_ci95=sb.get("ci95"),
                coarse_n=sa.get("n"), fine_n=sb.get("n"), relative_change=rel, rel_tol=rel_tol,
                within_tolerance=bool(rel <= rel_tol), level=level)
@@ -57,6 +57,8 @@ def finest_pair(rows: Sequence[Mapping], q: str, level: float = LEVEL, rel_tol: 
         return out
     t, p = ttest_ind_from_stats(mb, float(sb["std"]), int(sb["n"]), ma, float(sa["std"]), int(sa["n"]),
                                 equal_var=False)
+    if not math.isfinite(p):          # no spread in either ensemble: equal means agree, others differ
+        p = 1.0 if ma == mb else 0.0
     (alo, ahi), (blo, bhi) = sa["ci95"], sb["ci95"]
     overlap = not (ahi < blo or bhi < alo)
     significant = bool(p < 1.0 - level)
