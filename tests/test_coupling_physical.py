@@ -91,6 +91,10 @@ def test_the_pitch_changes_by_itself_and_the_teeth_reach_the_bed(dig):
     assert np.ptp(pitch) > 0.1                                 # nothing holds it: it turns by > 6 deg
     assert s["peak_cutting_resistance_N"] > 0.0 and s["teeth_engaged_time_s"] > 0.0
     # the drag distance is the tooth tip's path since first contact: it grows, never falls
+    # the cut depth the summary records: the tip's lowest point below the settled surface
+    depth = max(0.0, s["bed_surface_y_m"] - ts["tip_y_m"].min())
+    assert s["max_cut_depth_m"] == pytest.approx(depth) and depth > 0.0
+    assert s["cut_depth_in_diameters"] == pytest.approx(depth / (2 * s["disc_radius_m"]))
     d = ts["drag_distance_m"]
     assert d[-1] > 0.0 and np.all(np.diff(d) >= 0.0)
     np.testing.assert_allclose(ts["bucket_lengths_dragged"], d / s["bucket_length_m"], rtol=1e-12)

@@ -174,6 +174,14 @@ class RunResult:
                 v = float(np.interp(k, np.maximum.accumulate(lengths), ff))
             out[key] = v
         out["bucket_lengths_dragged"] = float(lengths[-1]) if lengths is not None and n else None
+        # how deep the teeth cut: the tooth tip's lowest point below the settled surface (m), and in
+        # mean disc diameters (a cut a few diameters deep is grain-scale, not bulk: issue 18)
+        if "tip_y_m" in a and n:
+            depth = max(0.0, self.bed_surface_y_m - float(a["tip_y_m"].min()))
+            out["max_cut_depth_m"] = depth
+            out["cut_depth_in_diameters"] = depth / (2.0 * self.disc_radius_m)
+        else:
+            out["max_cut_depth_m"] = out["cut_depth_in_diameters"] = None
         # carry angle: the floor's heel-to-lip line against the horizontal while carrying, + lip up
         carry = self._phase_rows(a, "carry")
         if carry is not None and "bucket_pitch_rad" in a:

@@ -30,6 +30,11 @@ from mechanism import Pose
 
 log = logging.getLogger("coupling.run")
 
+# a cut shallower than this many mean disc diameters is flagged (issue 18: the bench's 2.5x force
+# drop from r = 30 to 7.5 mm comes from a cut under ten diameters deep; the rule itself is not yet
+# measured, so this is a warning, not a bound)
+RESOLVED_DEPTH_IN_DIAMETERS = 10.0
+
 class CoupledSession:
     """A coupled run of ``cfg`` (its folder ``cfg_dir``) with the mechanism ``model`` (from the
     mapping ``mech_raw``) into ``outputs``."""
@@ -301,6 +306,12 @@ class CoupledSession:
             if v is not None and v < 0:
                 log.warning("%s went negative (%.0f N): a rigid rope would be pushing; the prescribed "
                             "path presses the bucket into the bank harder than it weighs", col, v)
+        d = s.get("cut_depth_in_diameters")
+        if d is not None and 0.0 < d < RESOLVED_DEPTH_IN_DIAMETERS:
+            log.warning("bed.disc_radius_m: the teeth cut %.2f m deep, %.1f disc diameters (< %g): a cut this "
+                        "shallow against the grain size is dominated by grain-scale interlocking, so its "
+                        "forces and fill depend on the disc radius (docs/COUPLING.md, physics limits)",
+                        s["max_cut_depth_m"], d, RESOLVED_DEPTH_IN_DIAMETERS)
         if self.quiet:
             return
         log.info("done: %d discs, %.3f s simulated in %.1f s wall (JIT %.1f s, DEM build %.1f s); "
