@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import mechanism as mech
-from coupling.core.adapters import CommandRamp, PhysicalFrontEnd
+from coupling.core.adapters import PhysicalFrontEnd
 from coupling.core.config import ConfigError, load_config, mechanism_dict
 from coupling.core.loop import CoupledLoop
 from coupling.core.ports import BucketWrench
-from coupling.core.schedule import OperatingSchedule, TriggerInputs, check_schedule
+from coupling.core.schedule import OperatingSchedule, Ramp, TriggerInputs, check_schedule
 from coupling.core.world import front_end_model
 from coupling.io.files import read_csv
 from coupling.run import main
@@ -177,7 +177,7 @@ def _drag_against(resistance_N: float, stall_pull_N: float, seconds: float = 3.0
     n = np.array(model.front.fairlead_m) - D
     n /= np.linalg.norm(n)                      # along the drag rope, toward the machine
     dem = BankDem(tuple(model.front.cfg.bucket.teeth_local_m), n, resistance_N)
-    front.ramp = CommandRamp(0.0, 0.5, front.commands, (front.commands[0], 1.0))
+    front.ramp = Ramp(0.0, 0.5, front.commands, (front.commands[0], 1.0))
     loop = CoupledLoop(front, dem)
     rows = []
     for _ in range(int(seconds / 0.05)):
@@ -213,7 +213,7 @@ def test_a_stall_pull_well_above_the_resistance_never_stalls():
 
 # ------------------------------------------------------------------ commands and triggers
 def test_command_ramps_are_linear_then_held():
-    r = CommandRamp(1.0, 0.5, (0.2, -0.4), (0.6, 0.4))
+    r = Ramp(1.0, 0.5, (0.2, -0.4), (0.6, 0.4))
     assert r.at(0.5) == (0.2, -0.4)
     assert r.at(1.25) == pytest.approx((0.4, 0.0))
     assert r.at(9.0) == (0.6, 0.4)
@@ -236,7 +236,7 @@ def test_each_trigger_fires_on_its_own_quantity():
     assert sched.active == 2
     sched.start_due(inp._replace(t_s=1.2, bucket_y_m=-1.0, bucket_x_m=39.0), (0.1, 0.5))
     assert sched.active == 4                       # c, then d at the same row
-    t0, ramp, start, target = sched.command_ramp()
+    t0, ramp, start, target = sched.ramp()
     assert (t0, ramp) == (1.2, 1.0) and target == (start[0], -0.5)
 
 

@@ -5,13 +5,14 @@ scripted pose, a constant wrench)."""
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from typing import Callable
 
 from mechanism import Pose, Wrench
 
 from coupling.core.bucket import TEETH
 from coupling.core.observables import paper_rope_lines
 from coupling.core.ports import BucketWrench
+from coupling.core.schedule import Ramp
 
 _new = tuple.__new__         # a NamedTuple from a tuple without its __new__'s Python frame (hot path)
 
@@ -75,26 +76,6 @@ class FrontEnd:
         self.state = self._mech.FrontEndState.from_dict(d)
 
 
-class CommandRamp(NamedTuple):
-    """Operator commands (u_hoist, u_drag), each in [-1, 1], changing linearly from ``start`` at
-    ``t0_s`` to ``target`` over ``ramp_s`` and then held (coupling.core.schedule)."""
-    t0_s: float
-    ramp_s: float
-    start: tuple[float, float]
-    target: tuple[float, float]
-
-    def at(self, t_s: float) -> tuple[float, float]:
-        f = (t_s - self.t0_s) / self.ramp_s
-        f = 0.0 if f < 0.0 else 1.0 if f > 1.0 else f          # linear ramp, then held
-        (a0, a1), (b0, b1) = self.start, self.target
-        return a0 + f * (b0 - a0), a1 + f * (b1 - a1)
-
-    @classmethod
-    def held(cls, commands, t_s: float = 0.0) -> "CommandRamp":
-        c = (float(commands[0]), float(commands[1]))
-        return cls(float(t_s), 1.0, c, c)
-
-
 STALL_FRACTION = 0.99    # a drive whose |force| reaches this fraction of its stall pull is at stall
 
 
@@ -108,7 +89,7 @@ def stalled(winch, u: float, v_in: float) -> bool:
 class PhysicalFrontEnd:
     """``mechanism.PhysicalModel`` behind :class:`MechanismPort`: the bucket and rigging as one rigid
     body on elastic, tension-only ropes reeled by winch drums (issue 14).  ``ramp`` (a
-    :class:`CommandRamp`) gives the operator commands at every step; before the schedule sets one
+    :class:`coupling.core.schedule.Ramp` of (u_hoist, u_drag)) gives the operator commands at every step; before the schedule sets one
     they are the holding commands of the hanging state (the drives hold the bucket where it hangs).
 
     Also counted here, per winch and for either: the time with the drive stalled (:func:`stalled`), s."""
@@ -116,7 +97,7 @@ class PhysicalFrontEnd:
     def __init__(self, model, state=None):
         self.model = model
         self.state = model.initial_state() if state is None else state
-        self.ramp = CommandRamp.held(model.holding_commands(self.state), self.state.t_s)
+        self.ramp = Ramp.held(model.holding_commands(self.state), self.state.t_s)
         self.stall_s = [0.0, 0.0, 0.0]          # hoist, drag, either (s)
         self._step = model.step
         self._pose_of = model.pose
@@ -176,7 +157,7 @@ class PhysicalFrontEnd:
         self.state = PhysicalState.from_dict(d["state"])
         self.stall_s = [float(v) for v in d["stall_s"]]
         r = d["ramp"]
-        self.ramp = CommandRamp(float(r["t0_s"]), float(r["ramp_s"]), tuple(map(float, r["start"])),
+        self.ramp = Ramp(float(r["t0_s"]), float(r["ramp_s"]), tuple(map(float, r["start"])),
                                 tuple(map(float, r["target"])))
 
 

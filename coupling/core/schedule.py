@@ -15,7 +15,7 @@ values at its start.
 Channels.  Paper front end (``channels="rates"``): hoist span rate r4', drag rope rate r6',
 rigging rate omega5.  Physical front end (``channels="commands"``): the hoist and drag winch
 commands (u_hoist, u_drag) in [-1, 1]; the front end evaluates the ramp at every step
-(``coupling.core.adapters.CommandRamp``), so commands are exact functions of time, not of rows.
+(:class:`Ramp`), so commands are exact functions of time, not of rows.
 
 The rates are imposed through the prescribed accelerations of the front end (prescribed mode),
 an input of every mechanism step (``FrontEnd.accelerations``, passed to ``Stepper.advance``; the
@@ -45,6 +45,25 @@ class _Started:
     start: tuple[float, ...]   # the channels at its start: (r4', r6', omega5) m/s, m/s, rad/s, or (u_h, u_d)
 
 
+class Ramp(NamedTuple):
+    """Channels changing linearly from ``start`` at ``t0_s`` to ``target`` over ``ramp_s``, then held:
+    a phase's rates (paper front end) or winch commands (physical front end)."""
+    t0_s: float
+    ramp_s: float
+    start: tuple[float, ...]
+    target: tuple[float, ...]
+
+    def at(self, t_s: float) -> tuple[float, ...]:
+        f = (t_s - self.t0_s) / self.ramp_s
+        f = 0.0 if f < 0.0 else 1.0 if f > 1.0 else f          # linear ramp, then held
+        return tuple(a + f * (b - a) for a, b in zip(self.start, self.target))
+
+    @classmethod
+    def held(cls, values, t_s: float = 0.0) -> "Ramp":
+        v = tuple(float(x) for x in values)
+        return cls(float(t_s), 1.0, v, v)
+
+
 class TriggerInputs(NamedTuple):
     """What the triggers read at an output row (SI)."""
     t_s: float
@@ -57,7 +76,7 @@ class TriggerInputs(NamedTuple):
 
 class OperatingSchedule:
     """Phases from ``cfg.schedule.phases``; :meth:`update` (rates) or :meth:`start_due` and
-    :meth:`command_ramp` (commands) once per output row."""
+    :meth:`ramp` (commands) once per output row."""
 
     def __init__(self, phases, row_dt_s: float, channels: str = "rates"):
         if not row_dt_s > 0:
@@ -87,15 +106,18 @@ class OperatingSchedule:
 
     def rates_at(self, t_s: float) -> tuple[float, ...] | None:
         """The scheduled channels at time t_s, or None before the first phase."""
+        r = self.ramp()
+        return None if r is None else r.at(t_s)
+
+    def ramp(self) -> Ramp | None:
+        """The :class:`Ramp` of the phase in force (channels it does not name held at their values
+        at its start), or None before the first phase."""
         if not self.started:
             return None
         k = len(self.started) - 1
         st = self.started[k]
-        f = min(1.0, max(0.0, (t_s - st.t_s) / float(self.phases[k].ramp_s)))   # linear ramp
-        out = []
-        for v0, tgt in zip(st.start, self.targets(k)):
-            out.append(v0 if tgt is None else v0 + f * (float(tgt) - v0))
-        return tuple(out)
+        target = tuple(v0 if tgt is None else float(tgt) for v0, tgt in zip(st.start, self.targets(k)))
+        return Ramp(st.t_s, float(self.phases[k].ramp_s), st.start, target)
 
     # ---------------------------------------------------------------- per output row
     @staticmethod
@@ -141,16 +163,6 @@ class OperatingSchedule:
             return None
         # a = (v_sched(t + h) - v(t)) / h, constant over the row (exact under the prescribed integrator)
         return tuple((w - float(v)) / self.h for w, v in zip(want, rates))
-
-    def command_ramp(self) -> tuple[float, float, tuple, tuple] | None:
-        """Commands: (t0_s, ramp_s, start, target) of the phase in force (targets it does not name
-        held at their start), or None before the first phase."""
-        if not self.started:
-            return None
-        k = len(self.started) - 1
-        st = self.started[k]
-        target = tuple(v0 if tgt is None else float(tgt) for v0, tgt in zip(st.start, self.targets(k)))
-        return st.t_s, float(self.phases[k].ramp_s), st.start, target
 
     def summary(self) -> list[dict]:
         """Every phase with its trigger and, once started, its start time (s)."""

@@ -19,7 +19,6 @@ from pathlib import Path
 from coupling.core.config import ConfigError, physics_digest
 from coupling.core.result import RunResult, Timings
 from coupling.core.outputs import RunOutputs
-from coupling.core.adapters import CommandRamp
 from coupling.core.schedule import TriggerInputs
 from coupling.core.world import World, build_world, is_physical, paper_model
 from coupling.core.stop import StopOnSignal
@@ -224,9 +223,9 @@ class CoupledSession:
         times, schedule, front = w.times, w.schedule, w.front
         if schedule.channels == "commands":
             schedule.start_due(inputs, front.commands)
-            r = schedule.command_ramp()
+            r = schedule.ramp()
             if r is not None:
-                front.ramp = CommandRamp(*r)
+                front.ramp = r
             return
         # the next row's length, s: its whole substeps times dt (rows hold floor or ceil of I / dt)
         schedule.h = times.row_substeps(min(next_row, times.n_rows - 1)) * times.dt_s
