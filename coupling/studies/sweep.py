@@ -37,6 +37,9 @@ configuration (exit status 2) is recorded at once, not retried.  SIGINT or SIGTE
 sweep (exit status 130 / 143): ``sweep.csv`` is written with every run that finished, the others
 ``pending``, and the same command runs them.
 
+With an ``envelope:`` section (the operating-envelope study), ``envelope.json``, its maps and
+``envelope.html`` are written after the runs (:mod:`coupling.studies.envelope`).
+
 The design and its config are :mod:`coupling.studies.sweep_design`, the main-effects figure
 :mod:`coupling.studies.sweep_plot`, the child process of one run :mod:`coupling.studies.procs`.
 """
@@ -62,7 +65,7 @@ from coupling.core.stop import StopOnSignal
 from coupling.studies.procs import (child_env, expand_command, failure_reason, is_complete,
                                     kill_live_children, read_summary, run_child)
 from coupling.studies.study_config import EXIT_BAD_CONFIG, ConfigError, lookup, set_args
-from coupling.studies.sweep_design import STATUS_COLUMNS, Point, Sweep, csv_columns, load_sweep
+from coupling.studies.sweep_design import STATUS_COLUMNS, Point, Sweep, csv_columns, load_sweep, run_overrides
 from coupling.studies.sweep_plot import plot_main_effects
 from coupling.studies.sweep_replicates import (CELL_OK, SEED_RULE, SIGNIFICANCE_COLUMNS, replicate_name,
                                                response_stats, significance_summary, significance_table)
@@ -411,7 +414,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, scheduler: str | None = None,
 
             def submit(job: Job, attempt: int):
                 p = job.point
-                overrides = list(cfg.set.items()) + list(p.levels)
+                overrides = run_overrides(sweep, p)   # key paths into lists as whole lists
                 if job.seed is not None:  # a replicate: its own seed, one run (not an ensemble)
                     overrides += [("run.seed", job.seed), ("run.replicates", 1)]
                 task = dict(base, overrides=overrides, run_dir=str(job.run_dir),
@@ -523,6 +526,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                   "command runs the rest", file=sys.stderr)
             return stop.exit_code
         bad = [r["run_id"] for r in rows if r["status"] != "ok"]
+        if sweep.config.envelope is not None:   # the operating-envelope study: its report
+            from coupling.studies.envelope import write_envelope
+
+            write_envelope(sweep, out, quiet=args.quiet)
         if not args.quiet:
             extra = f" and {out / SIGNIFICANCE_CSV}" if sweep.replicates > 1 else ""
             print(f"wrote {out / 'sweep.csv'}, {out / 'sweep.png'}{extra} in {time.perf_counter() - t0:.1f} s"

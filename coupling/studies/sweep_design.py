@@ -3,11 +3,12 @@ factorial or a Latin-hypercube sample, their stable run ids, and the replicates 
 their seeds (:mod:`coupling.studies.sweep_replicates`; docs/SWEEPS.md)."""
 from __future__ import annotations
 
+import copy
 import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Sequence
 
@@ -16,6 +17,7 @@ from pydantic import Field, model_validator
 from coupling.core.config import RunSection
 from coupling.studies.study_config import (DEFAULT_RUN_COMMAND, ConfigError, Scalar, SetValue, StudyModel,
                                            load_yaml_mapping, lookup, parse_study)
+from coupling.studies.envelope_config import EnvelopeSpec, check_envelope
 from coupling.studies.sweep_replicates import stat_columns, sweep_seeds
 
 DEFAULT_RESPONSES = (
@@ -88,6 +90,8 @@ class SweepConfig(StudyModel):
                                    description="coupled runs per design point, each from its own seed")
     significance_level: float = Field(0.05, gt=0.0, lt=1.0, strict=True,
                                       description="level of the Welch t-tests between neighbouring points")
+    # the operating-envelope study (coupling.studies.envelope): its axes, fill target and limits
+    envelope: EnvelopeSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,84 @@ class Sweep:
     factor_keys: tuple[str, ...]
     points: tuple[Point, ...]
     replicates: int = 1          # runs per design point (the sweep's or the base config's)
+    base_raw: dict = field(default_factory=dict, compare=False, repr=False)  # the base config's YAML
+
+
+# ----------------------------------------------------------------------------------------------
+# Key paths into lists (schedule.phases.1.drag_command)
+# ----------------------------------------------------------------------------------------------
+
+def _walk_set(doc: dict, parts: list[str], value: Any) -> tuple[str, ...] | None:
+    """Set ``parts`` in ``doc`` (missing mappings are created, as ``coupling.run --set`` does);
+    a part after a list is an item index.  Returns the path of the outermost list crossed, or
+    None; ValueError names the list when an index is not one of its items."""
+    node: Any = doc
+    crossed = None
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            if not (part.isdigit() and int(part) < len(node)):
+                raise ValueError(f"{'.'.join(parts[:i])} is a list of {len(node)} items: a key path "
+                                 f"into it needs an item index 0..{len(node) - 1}, got {part!r}")
+            crossed = crossed or tuple(parts[:i])
+            if last:
+                node[int(part)] = copy.deepcopy(value)
+            elif not isinstance(node[int(part)], (dict, list)):
+                node[int(part)] = {}
+            node = node[int(part)]
+            continue
+        if last:
+            node[part] = copy.deepcopy(value)
+        else:
+            if not isinstance(node.get(part), (dict, list)):
+                node[part] = {}
+            node = node[part]
+    return crossed
+
+
+def _get(doc: Any, parts: Sequence[str]) -> Any:
+    node = doc
+    for part in parts:
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        else:
+            return None
+    return node
+
+
+def list_item_overrides(base_raw: dict, overrides: Sequence[tuple[str, Any]]) -> list[tuple[str, Any]]:
+    """The ``--set`` overrides of one run with key paths through a list of the base config
+    (``schedule.phases.1.drag_command``: item 1 of ``schedule.phases``) turned into one override of
+    the whole list (``schedule.phases=[...]``, the base config's list with those items changed),
+    after the other overrides; ``coupling.run --set`` itself creates mappings for path parts and
+    cannot index a list.  Overrides through no list are passed on unchanged, in order;
+    ``mechanism.overrides.*`` keys are the mechanism's dotted keys and are never split.
+    ValueError (``key: why``) for an item index the list does not have."""
+    doc = copy.deepcopy(base_raw)
+    plain: list[tuple[str, Any]] = []
+    lists: dict[tuple[str, ...], None] = {}
+    for key, value in overrides:
+        parts = key.split(".")
+        if parts[:2] == ["mechanism", "overrides"]:
+            plain.append((key, value))
+            continue
+        try:
+            crossed = _walk_set(doc, parts, value)
+        except ValueError as exc:
+            raise ValueError(f"{key}: {exc}") from None
+        if crossed is None:
+            plain.append((key, value))
+        else:
+            lists[crossed] = None
+    return plain + [(".".join(p), _get(doc, p)) for p in lists if _get(doc, p) is not None]
+
+
+def run_overrides(sweep: Sweep, point: Point) -> list[tuple[str, Any]]:
+    """The ``--set`` overrides of a run of design point ``point``: the sweep's ``set``, then the
+    point's levels, with key paths into lists turned into whole lists (list_item_overrides)."""
+    return list_item_overrides(sweep.base_raw, list(sweep.config.set.items()) + list(point.levels))
 
 
 def run_id(levels: Sequence[tuple[str, Any]]) -> str:
@@ -208,9 +290,18 @@ def load_sweep(path: Path) -> Sweep:
                           "repeated, or named like a factor, a status column or another response's "
                           "statistics column)")
     base_raw = load_yaml_mapping(base)
+    for p in points:   # a key path into a list must name one of its items
+        try:
+            list_item_overrides(base_raw, list(cfg.set.items()) + list(p.levels))
+        except ValueError as exc:
+            key = str(exc).split(":", 1)[0]
+            where = "design.factors" if key in keys else "set"
+            raise ConfigError(f"{path}: {where}.{exc}") from None
+    if cfg.envelope is not None:
+        check_envelope(path, cfg, keys, points, base_raw, base)
     n = replicate_count(path, cfg, keys, base_raw, base)
     if n > 1:
         bases = {p.run_id: _base_seed(path, p, cfg, base_raw, base) for p in points}
         seeds = sweep_seeds(bases.items(), n)
         points = [Point(p.run_id, p.levels, bases[p.run_id], tuple(seeds[p.run_id])) for p in points]
-    return Sweep(path, base, cfg, keys, tuple(points), n)
+    return Sweep(path, base, cfg, keys, tuple(points), n, base_raw)
