@@ -49,7 +49,7 @@ def settled_bed(ctx: Context, radius_m: float | None = None, length_m: float | N
     r = sz["r_mean_m"]
     L = length_m if length_m is not None else sz["length_m"]
     H = fill_height_m if fill_height_m is not None else sz["fill_height_m"]
-    key = ("cut_bed", r, L, H)
+    key = ("cut_bed", r, L, H, seed)
     if key in ctx.shared:
         return ctx.shared[key]
     sim = td().Simulation(law=mat.law(), gravity=(0.0, -G), thickness_m=1.0, dt=None)

@@ -1,0 +1,110 @@
+"""``python -m coupling.studies.resolution [--out DIR] [--quick]``: how a cut's force depends on the
+disc size (issue 18, Build item 1, first measurement): a vertical blade pushed at fixed depth d
+through beds of the bench's disc material (:mod:`coupling.studies.validation.cutting`: density
+2200 kg/m^3, friction 0.5, rolling friction 0.05, restitution 0.3, k_n 5e5 N/m per metre) as the
+mean radius halves, each radius on several independent beds (seeds), so that the radius effect is
+told from bed-to-bed scatter.
+
+For each depth: the steady blade force per metre (mean over travel 1.5 d to 3.5 d) per radius, its
+mean over the beds with a Student-t interval (:func:`coupling.studies.ensemble_stats.t_interval`),
+the relative change from each radius to the next finer one, and where the three finest change
+monotonically the Richardson limit (:func:`coupling.studies.convergence_stats.richardson`) and each
+radius's departure from it.  Writes ``resolution.json`` and ``resolution.png``.  The depth-to-
+diameter ratio d / (2 r) is the abscissa of the rule issue 18 asks for.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from coupling.io.files import atomic_savefig, atomic_write_json
+from coupling.studies.convergence_stats import richardson
+from coupling.studies.ensemble_stats import t_interval
+
+
+def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log=print) -> dict:
+    """Steady blade force per metre for every (depth, radius, seed); module docstring."""
+    from coupling.studies.validation.cutting import blade_cut, settled_bed, steady_force
+    from coupling.studies.validation.runner import Context
+
+    L, H = box_m
+    work = Path(tempfile.mkdtemp(prefix="resolution_"))
+    ctx = Context(quick=False, fig_dir=work, work_dir=work, log=log)
+    out = {"radii_m": list(radii_m), "depths_m": list(depths_m), "seeds": list(seeds), "box_m": [L, H],
+           "speed_m_s": speed_m_s, "depths": {}}
+    for d in depths_m:
+        rows = []
+        for r in radii_m:
+            forces, n_discs = [], None
+            for seed in seeds:
+                t0 = time.perf_counter()
+                bed = settled_bed(ctx, radius_m=r, length_m=L, fill_height_m=H, seed=seed)
+                res = blade_cut(bed, d, speed_m_s, 3.6 * d, zone_m=2.0 * d)
+                forces.append(steady_force(res["travel"], res["force"], d))   # N per metre of blade
+                n_discs = bed["n_discs"]
+                log(f"resolution: d = {d} m, r = {r} m, seed {seed}: {forces[-1]:.1f} N/m "
+                    f"({n_discs} discs, {time.perf_counter() - t0:.0f} s)")
+            stat = t_interval(forces)
+            rows.append({"disc_radius_m": r, "depth_in_diameters": d / (2.0 * r), "n_discs": n_discs,
+                         "forces_N_per_m": forces, **stat})
+        for a, b in zip(rows, rows[1:]):          # change to the next finer radius
+            a["change_to_finer"] = (a["mean"] - b["mean"]) / b["mean"]
+        rich = richardson([x["disc_radius_m"] for x in rows], [x["mean"] for x in rows])
+        if "extrapolated" in rich:
+            for x in rows:
+                x["departure_from_limit"] = (x["mean"] - rich["extrapolated"]) / rich["extrapolated"]
+        out["depths"][str(d)] = {"rows": rows, "richardson": rich}
+    return out
+
+
+def plot(result: dict, path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 4.2), layout="constrained")
+    ax = fig.subplots()
+    for d, block in result["depths"].items():
+        rows = block["rows"]
+        x = [r["depth_in_diameters"] for r in rows]
+        m = np.array([r["mean"] for r in rows])
+        lo = np.array([r["ci95"][0] if r["ci95"] else r["mean"] for r in rows])
+        hi = np.array([r["ci95"][1] if r["ci95"] else r["mean"] for r in rows])
+        ax.errorbar(x, m, yerr=[m - lo, hi - m], fmt="o-", capsize=4, label=f"d = {d} m")
+        rich = block["richardson"]
+        if "extrapolated" in rich:
+            ax.axhline(rich["extrapolated"], ls=":", color=ax.lines[-1].get_color(),
+                       label=f"d = {d} m: Richardson limit (p = {rich['order_p']:.2f})")
+    ax.set_xscale("log")
+    ax.set_xlabel("cut depth / mean disc diameter")
+    ax.set_ylabel("steady blade force (N per m)")
+    ax.set_title("Blade force at fixed depth as the discs shrink (mean over beds, 95 % t interval)", fontsize=9)
+    ax.legend(fontsize=7)
+    return atomic_savefig(fig, path, dpi=110, format="png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m coupling.studies.resolution", description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=Path("runs") / "resolution")
+    p.add_argument("--quick", action="store_true", help="two radii, two beds, one depth (minutes)")
+    a = p.parse_args(argv)
+    import taichi_dem as td
+
+    td.init(arch="cpu", precision="f64")
+    if a.quick:
+        radii, depths, seeds = (0.008, 0.004), (0.06,), (5, 6)
+    else:
+        radii, depths, seeds = (0.008, 0.004, 0.002), (0.03, 0.06), (5, 6, 7)
+    res = blade_ladder(radii, depths, seeds)
+    a.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(a.out / "resolution.json", res)
+    plot(res, a.out / "resolution.png")
+    print(f"wrote {a.out / 'resolution.json'}, {a.out / 'resolution.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
