@@ -309,7 +309,7 @@ class CoupledSession:
         if d is not None and 0.0 < d < RESOLVED_DEPTH_IN_DIAMETERS:
             log.warning("bed.disc_radius_m: the teeth cut %.2f m deep, %.1f disc diameters (< %g): a cut this "
                         "shallow against the grain size is dominated by grain-scale interlocking, so its "
-                        "forces and fill depend on the disc radius (docs/COUPLING.md, physics limits)",
+                        "forces and fill depend on the disc radius (docs/RESOLUTION.md)",
                         s["max_cut_depth_m"], d, RESOLVED_DEPTH_IN_DIAMETERS)
         if self.quiet:
             return
