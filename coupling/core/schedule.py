@@ -193,11 +193,12 @@ def check_schedule(cfg, model) -> None:
     rates where the paper model integrates them (motors mode) or for a rigging that hangs free;
     rates on the physical front end, or commands on the paper one; a trigger that can never fire."""
     from coupling.core.config import COMMAND_TARGETS, RATE_TARGETS, ConfigError
+    from coupling.core.world import is_physical      # (world imports this module: import here)
 
     phases = cfg.schedule.phases
     if not phases:
         return
-    physical = hasattr(model, "hoist_winch")           # mechanism.PhysicalModel
+    physical = is_physical(model)
     errors = []
     for k, ph in enumerate(phases):
         key = f"schedule.phases.{k}"
