@@ -70,12 +70,15 @@ class Arrays:
         props = np.zeros((n, L.PROPS_W))
         props[:, L.PIM] = 1.0 / m
         props[:, L.PII] = 1.0 / (0.5 * m * self._r ** 2)       # I = m r^2 / 2, kg m^2
+        member = self._cof >= 0
+        props[member, L.PIM] = props[member, L.PII] = 0.0      # marks a member: its clump moves it
         state = np.zeros((n, L.STATE_W))
         state[:, L.SX:L.SY + 1] = self._x
         state[:, L.SVX:L.SVY + 1] = self._v
         state[:, L.SW] = self._w
         state[:, L.SR] = self._r
-        state[:, L.SM] = m
+        state[:, L.SM] = self._state_mass()
+        self._alloc_clumps()
         self._state = [ti.ndarray(real, (n, L.STATE_W)), ti.ndarray(real, (n, L.STATE_W))]
         self._blk = self._pair_block_size(n)
         # the substep's per-block rings of force accumulators (kernels._substep): zero between substeps
@@ -121,6 +124,26 @@ class Arrays:
             self._hist.fill(0)
             self._rebuild()
         self._x = self._v = self._w = None       # the device holds the state from here on
+
+    def _alloc_clumps(self) -> None:
+        """The clump rows, member lists and each disc's clump on the device (one-row stand-ins
+        without clumps: the disc-only kernels never read them); a load has put the saved rows
+        into ``_clump``."""
+        import taichi as ti
+
+        self._has_clumps = self.n_clumps > 0
+        rows = self._clump
+        self._clump_d = ti.ndarray(real_dtype(), (max(self.n_clumps, 1), L.CLUMP_W))
+        self._cmem_d = ti.ndarray(ti.i32, (max(self.n_clumps, 1), 1 + L.MAX_MEMBERS))
+        self._cof_d = ti.ndarray(ti.i32, (self._n if self._has_clumps else 1,))
+        if self._has_clumps:
+            self._clump_d.from_numpy(np.ascontiguousarray(rows, dtype=self._np_real()))
+            self._cmem_d.from_numpy(self._cmem.astype(np.int32))
+            self._cof_d.from_numpy(self._cof.astype(np.int32))
+        else:
+            self._clump_d.fill(0)
+            self._cmem_d.fill(0)
+            self._cof_d.fill(-1)
 
     def _pair_block_size(self, n: int) -> int:
         """Discs per block of the substep's pair pass (kernels._substep): on the CPU about eight
@@ -243,7 +266,7 @@ class Arrays:
 
     def array_bytes(self) -> dict:
         """Bytes held by the engine's Taichi arrays, by array (state, props, neighbours, history,
-        wall_table, cells, other) and ``total``; ``per_disc`` = total / N.  Excludes the Taichi
+        wall_table, cells, clumps, other) and ``total``; ``per_disc`` = total / N.  Excludes the Taichi
         runtime's own fixed allocation."""
         self._ensure()
         item = 8 if current()[1] == "f64" else 4
@@ -255,6 +278,7 @@ class Arrays:
                    neighbours=nb(self._nbr, 4), history=nb(self._hist, item),
                    wall_table=sum(nb(a, 4) for a in self._wnbr) + sum(nb(a, item) for a in self._whist),
                    cells=nb(self._cells, 4),
+                   clumps=nb(self._clump_d, item) + nb(self._cmem_d, 4) + nb(self._cof_d, 4),
                    other=nb(self._wlist, 4) + nb(self._ring, item) + nb(self._eacc, item) + nb(self._geo, item)
                    + nb(self._iaux, 4))
         out["total"] = sum(out.values())

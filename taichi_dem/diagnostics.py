@@ -10,8 +10,10 @@ nd = ti.types.ndarray()
 
 @ti.kernel
 def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: nd, out: nd,
-             n: ti.i32, rolling: ti.template()):
-    """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J."""
+             cof: nd, clump: nd, n: ti.i32, rolling: ti.template(), clumps: ti.template()):
+    """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J.  With
+    ``clumps`` a member's own kinetic and potential energy are left out and each clump's counted
+    instead: 1/2 M v^2 + 1/2 I omega^2 and -M g.X (``cof``: each disc's clump, -1 free)."""
     hw = ti.static(L.hist_width(rolling))
     maxn = _i(geo, L.MAXN)
     os_ = _i(geo, L.OS)
@@ -50,7 +52,17 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
                 delta = ri - ti.sqrt(d2)
                 xi = whist[ws, L.HS_W * k]
                 el += 0.5 * (geo[L.WALL + L.K_N] * delta * delta + geo[L.WALL + L.K_T] * xi * xi)
+        if ti.static(clumps):
+            if cof[i] >= 0:
+                ek = 0.0
+                ep = 0.0
         out[0] += ek
         out[1] += ep
         out[2] += el
         out[3] += eacc[i]
+    if ti.static(clumps):
+        for c in range(clump.shape[0]):
+            m = clump[c, L.CM]
+            v2 = clump[c, L.CVX] ** 2 + clump[c, L.CVY] ** 2
+            out[0] += 0.5 * m * v2 + 0.5 * clump[c, L.CI] * clump[c, L.CW] ** 2     # J
+            out[1] += -m * (gx * clump[c, L.CX] + gy * clump[c, L.CY])

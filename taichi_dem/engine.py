@@ -34,13 +34,15 @@ _LAUNCHERS = None
 
 
 def _launchers():
-    """(substep, substep4) through the lean launch path (taichi_dem.launch), made once per process."""
+    """(substep, substep4, substep_clumps, substep4_clumps) through the lean launch path
+    (taichi_dem.launch), made once per process."""
     global _LAUNCHERS
     if _LAUNCHERS is None:
         from . import kernels as K
         from .launch import Launcher
 
-        _LAUNCHERS = (Launcher(K.substep), Launcher(K.substep4))
+        _LAUNCHERS = (Launcher(K.substep), Launcher(K.substep4), Launcher(K.substep_clumps),
+                      Launcher(K.substep4_clumps))
     return _LAUNCHERS
 
 
@@ -75,8 +77,8 @@ class Engine:
         c = self._cur
         self._list_walls(lambda: K.rebuild(
             self._state[c], self._props, self._cells, self._nbr, self._hist, self._wnbr[0],
-            self._whist[0], self._wnbr[1], self._whist[1], self._geo, self._iaux, self._wlist, self._n,
-            self._rolling))
+            self._whist[0], self._wnbr[1], self._whist[1], self._geo, self._iaux, self._wlist, self._cof_d,
+            self._n, self._rolling, self._has_clumps))
         self.rebuilds += 1
 
     def _rebuild_walls(self):
@@ -148,10 +150,16 @@ class Engine:
             pose = self._pending_pose or NO_POSE
             self._pending_pose = None
             c = self._cur
-            kern = _launchers()[1 if left >= 4 else 0]
-            ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
-                       self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
-                       self._ring, self._n, thr2, rolling, energy, *pose)
+            if self._has_clumps:       # the clump variant: one more parallel loop per substep
+                kern = _launchers()[3 if left >= 4 else 2]
+                ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
+                           self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
+                           self._ring, self._clump_d, self._cmem_d, self._n, thr2, rolling, energy, *pose)
+            else:
+                kern = _launchers()[1 if left >= 4 else 0]
+                ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
+                           self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
+                           self._ring, self._n, thr2, rolling, energy, *pose)
             done = ret >> 16
             flags = ret & 0xFFFF
             self._cur = c ^ (done & 1)
@@ -181,9 +189,12 @@ class Engine:
                       quench=quench)
 
     def zero_velocities(self) -> None:
-        """Stop every disc (v = 0, omega = 0); contact springs are kept.  For bed preparation."""
+        """Stop every disc and clump (v = 0, omega = 0); contact springs are kept.  For bed
+        preparation."""
         self._ensure()
         _kernels().zero_velocities(self._state[self._cur], self._n)
+        if self._has_clumps:
+            _kernels().zero_clump_velocities(self._clump_d)
 
     def _reduce_wrench(self, about):
         """(n_tags, 3): fx, fy [N] and moment about ``about`` [N m] of the discs on each tag, from the
@@ -227,13 +238,49 @@ class Queries:
         """Disc angular velocities (N,) [rad/s], counter-clockwise positive."""
         return self._state_np()[:, L.SW].copy()
 
+    def _clump_rows(self) -> np.ndarray:
+        if not self._built or not self._has_clumps:
+            return self._clump.copy()
+        return np.asarray(self._clump_d.to_numpy(), dtype=np.float64)
+
+    def clump_positions(self) -> np.ndarray:
+        """Clump centres of mass (M, 2) [m]."""
+        return self._clump_rows()[:, L.CX:L.CY + 1].copy()
+
+    def clump_angles(self) -> np.ndarray:
+        """Clump rotation angles (M,) [rad] from the template frame, counter-clockwise positive
+        (not wrapped: the integrated angle)."""
+        return self._clump_rows()[:, L.CA].copy()
+
+    def clump_velocities(self) -> np.ndarray:
+        """Clump centre-of-mass velocities (M, 2) [m/s]."""
+        return self._clump_rows()[:, L.CVX:L.CVY + 1].copy()
+
+    def clump_spins(self) -> np.ndarray:
+        """Clump angular velocities (M,) [rad/s], counter-clockwise positive."""
+        return self._clump_rows()[:, L.CW].copy()
+
+    def clump_masses(self) -> np.ndarray:
+        """Clump masses (M,) [kg]: density x area of the union of the members x thickness."""
+        return self._clump[:, L.CM].copy()
+
+    def clump_inertias(self) -> np.ndarray:
+        """Clump moments of inertia about the centre of mass (M,) [kg m^2]: density x polar second
+        moment of the union of the members x thickness."""
+        return self._clump[:, L.CI].copy()
+
+    def clump_of_disc(self) -> np.ndarray:
+        """Per disc (N,) its clump's index, -1 for a free disc."""
+        return self._cof.copy()
+
     def contact_force_magnitudes(self) -> np.ndarray:
         """Per disc, the sum over its contacts of the normal force |F_n| [N] in the last step
         (force-chain colouring, VTK output)."""
         return self._state_np()[:, L.SF].copy()
 
     def kinetic_energy(self) -> float:
-        """Translational + rotational kinetic energy [J]."""
+        """Translational + rotational kinetic energy [J] of the free discs and the clumps (a clump
+        as one rigid body, not its members)."""
         return self.energies()["kinetic_J"]
 
     def energies(self) -> dict:
@@ -246,7 +293,8 @@ class Queries:
         self._flush_pose()
         out = np.zeros(4, dtype=self._np_real())
         K.energies(self._state[self._cur], self._nbr, self._hist, self._wnbr[0], self._whist[0],
-                   self._geo, self._eacc, out, self._n, self._rolling)
+                   self._geo, self._eacc, out, self._cof_d, self._clump_d, self._n, self._rolling,
+                   self._has_clumps)
         e = self._eacc.to_numpy() if self.track_energy else None
         return dict(kinetic_J=float(out[0]), gravity_potential_J=float(out[1]), elastic_J=float(out[2]),
                     dissipated_J=float(out[3]),

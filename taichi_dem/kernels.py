@@ -76,6 +76,90 @@ def _integrate(src: ti.template(), dst: ti.template(), props: ti.template(), iau
         ti.atomic_or(iaux[L.FLAG_BITS], L.REBUILD)
 
 @ti.func
+def _park_member(dst: ti.template(), i, fx, fy, tq, fsum, ri, mi):
+    """Clump member i: its contact force (fx, fy) [N] and torque about its centre tq [N m] wait
+    in its new state row (SVX, SVY, SW) for :func:`_integrate_clumps`, which overwrites them."""
+    dst[i, L.SVX] = fx
+    dst[i, L.SVY] = fy
+    dst[i, L.SW] = tq
+    dst[i, L.SR] = ri
+    dst[i, L.SM] = mi
+    dst[i, L.SF] = fsum
+
+@ti.func
+def _integrate_clumps(dst: ti.template(), props: ti.template(), iaux: ti.template(),
+                      eacc: ti.template(), clump: ti.template(), cmem: ti.template(), dt, gx, gy,
+                      damp, thr2, energy: ti.template()):
+    """Each clump as one rigid body (Newton-Euler in 2-D), after the pair pass left its members'
+    forces in ``dst`` (:func:`_park_member`): F = sum f_k, T = sum (r_k x f_k + t_k) about the
+    centre of mass, r_k = R(angle) d_k; the same semi-implicit Euler as a disc, v += (F/M + g) dt,
+    omega += T/I dt, X += v dt, angle += omega dt; then every member's row from the clump:
+    x_k = X + R(angle) d_k, v_k = v + omega x r_k, spin omega.  Members are summed in their order,
+    so the result does not depend on the threads."""
+    for c in range(cmem.shape[0]):
+        if iaux[L.FLAG_GO] != 0:
+            nm = cmem[c, 0]
+            co = clump[c, L.CCOS]
+            so = clump[c, L.CSIN]
+            fx = 0.0
+            fy = 0.0
+            tq = 0.0
+            for k in range(nm):
+                i = cmem[c, 1 + k]
+                dx = clump[c, L.CD + 2 * k]
+                dy = clump[c, L.CD + 2 * k + 1]
+                rx = co * dx - so * dy                # r_k = R(angle) d_k, world frame, m
+                ry = so * dx + co * dy
+                f_x = dst[i, L.SVX]
+                f_y = dst[i, L.SVY]
+                fx += f_x
+                fy += f_y
+                tq += rx * f_y - ry * f_x + dst[i, L.SW]   # (r_k x f_k)_z + member torque, N m
+            m = clump[c, L.CM]
+            inertia = clump[c, L.CI]
+            vx = clump[c, L.CVX] + (fx / m + gx) * dt
+            vy = clump[c, L.CVY] + (fy / m + gy) * dt
+            w = clump[c, L.CW] + tq / inertia * dt
+            if damp > 0.0:
+                # background drag -gamma M v, torque -gamma I omega, implicit as for a disc
+                f = 1.0 / (1.0 + damp * dt)
+                if ti.static(energy):
+                    eacc[cmem[c, 1]] += 0.5 * (m * (vx * vx + vy * vy) + inertia * w * w) * (1.0 - f * f)
+                vx *= f
+                vy *= f
+                w *= f
+            x = clump[c, L.CX] + vx * dt
+            y = clump[c, L.CY] + vy * dt
+            a = clump[c, L.CA] + w * dt
+            cn = ti.cos(a)
+            sn = ti.sin(a)
+            clump[c, L.CX] = x
+            clump[c, L.CY] = y
+            clump[c, L.CA] = a
+            clump[c, L.CVX] = vx
+            clump[c, L.CVY] = vy
+            clump[c, L.CW] = w
+            clump[c, L.CCOS] = cn
+            clump[c, L.CSIN] = sn
+            for k in range(nm):
+                i = cmem[c, 1 + k]
+                dx = clump[c, L.CD + 2 * k]
+                dy = clump[c, L.CD + 2 * k + 1]
+                rx = cn * dx - sn * dy
+                ry = sn * dx + cn * dy
+                xk = x + rx
+                yk = y + ry
+                dst[i, L.SX] = xk
+                dst[i, L.SY] = yk
+                dst[i, L.SVX] = vx - w * ry             # v + omega x r, m/s
+                dst[i, L.SVY] = vy + w * rx
+                dst[i, L.SW] = w
+                ddx = xk - props[i, L.PXR]
+                ddy = yk - props[i, L.PYR]
+                if not (ddx * ddx + ddy * ddy <= thr2):     # also true for NaN
+                    ti.atomic_or(iaux[L.FLAG_BITS], L.REBUILD)
+
+@ti.func
 def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iaux: ti.template(),
                 ring: ti.template(), i, xi_, yi, vxi, vyi, wi, ri, mi, i_beg, i_end, wr, r0, dt, ovl,
                 k_n, c_n, k_t, c_t, mu, mu_r, coh, clip, rolling: ti.template(), energy: ti.template()):
@@ -255,7 +339,8 @@ def _sum_tags(wnbr: ti.template(), whist: ti.template(), iaux: ti.template(), ta
 def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: ti.template(),
              hist: ti.template(), wnbr: ti.template(), whist: ti.template(), geo: ti.template(),
              iaux: ti.template(), eacc: ti.template(), tagacc: ti.template(), ring: ti.template(),
-             n, thr2, rolling: ti.template(), energy: ti.template()):
+             n, thr2, rolling: ti.template(), energy: ti.template(), clump: ti.template(),
+             cmem: ti.template(), clumps: ti.template()):
     """One semi-implicit (symplectic) Euler step: forces at ``src`` state, v += a dt, x += v dt into
     ``dst`` (ping-pong buffers: every disc reads its partners' old state while the new is written).
     Per disc: :func:`_disc_pairs`, :func:`_disc_walls`, :func:`_take_ring`, :func:`_integrate`;
@@ -276,7 +361,11 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
     ``tagacc`` (n_tags, 3), a host numpy array, receives per segment tag the force of the discs on
     it and its moment about the domain centre (fx N, fy N, m N m).  With BLK > 1 (the CPU)
     :func:`_sum_tags` adds them up after the pass in disc order, the same every run whatever the
-    threads did; with BLK = 1 each disc adds its own (atomics, in no fixed order)."""
+    threads did; with BLK = 1 each disc adds its own (atomics, in no fixed order).
+
+    With ``clumps`` (a separately compiled variant: disc-only beds run the code above alone) a
+    clump member is not integrated in the pair pass: its force waits in its new row and a second
+    parallel loop, :func:`_integrate_clumps`, moves each clump and writes its members' rows."""
     mx = 0.5 * (geo[L.XMIN] + geo[L.XMAX])
     my = 0.5 * (geo[L.YMIN] + geo[L.YMAX])
     # in a batch, a substep runs only if no earlier one asked for a rebuild (snapshot in FLAG_GO)
@@ -346,8 +435,17 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                     fx, fy, tq, fsum = _take_ring(ring, r0 + (i & (wr - 1)), fx, fy, tq, fsum)
                 if ti.static(energy):
                     eacc[i] += ed
-                _integrate(src, dst, props, iaux, eacc, i, fx, fy, tq, fsum, dt, gx, gy, damp, thr2,
-                           energy)
+                if ti.static(clumps):
+                    if props[i, L.PIM] > 0.0:
+                        _integrate(src, dst, props, iaux, eacc, i, fx, fy, tq, fsum, dt, gx, gy, damp,
+                                   thr2, energy)
+                    else:
+                        _park_member(dst, i, fx, fy, tq, fsum, ri, mi)
+                else:
+                    _integrate(src, dst, props, iaux, eacc, i, fx, fy, tq, fsum, dt, gx, gy, damp, thr2,
+                               energy)
+    if ti.static(clumps):
+        _integrate_clumps(dst, props, iaux, eacc, clump, cmem, dt, gx, gy, damp, thr2, energy)
     if blk > 1 and iaux[L.FLAG_GO] != 0:
         _sum_tags(wnbr, whist, iaux, tagacc, mx, my)
 
@@ -361,7 +459,7 @@ def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd,
     iaux[L.FLAG_DONE] = 0
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-             rolling, energy)
+             rolling, energy, geo, iaux, False)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
@@ -377,10 +475,42 @@ def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, ge
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
             _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy)
+                     rolling, energy, geo, iaux, False)
         else:
             _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy)
+                     rolling, energy, geo, iaux, False)
+    return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
+
+@ti.kernel
+def substep_clumps(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
+                   iaux: nd, eacc: nd, tagacc: nd, ring: nd, clump: nd, cmem: nd, n: ti.i32,
+                   thr2: ti.f64, rolling: ti.template(), energy: ti.template(), pb: ti.i32,
+                   px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64, pvx: ti.f64, pvy: ti.f64,
+                   pw: ti.f64) -> ti.i32:
+    """:func:`substep` for a bed with clumps (rows ``clump``, members ``cmem``): the pair pass,
+    then :func:`_integrate_clumps`."""
+    iaux[L.FLAG_DONE] = 0
+    _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
+    _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
+             rolling, energy, clump, cmem, True)
+    return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
+
+@ti.kernel
+def substep4_clumps(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
+                    iaux: nd, eacc: nd, tagacc: nd, ring: nd, clump: nd, cmem: nd, n: ti.i32,
+                    thr2: ti.f64, rolling: ti.template(), energy: ti.template(), pb: ti.i32,
+                    px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64, pvx: ti.f64, pvy: ti.f64,
+                    pw: ti.f64) -> ti.i32:
+    """:func:`substep4` for a bed with clumps."""
+    iaux[L.FLAG_DONE] = 0
+    _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
+    for k in ti.static(range(4)):
+        if ti.static(k % 2 == 0):
+            _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
+                     rolling, energy, clump, cmem, True)
+        else:
+            _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
+                     rolling, energy, clump, cmem, True)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
@@ -402,6 +532,14 @@ def zero_velocities(state: nd, n: ti.i32):
         state[i, L.SVX] = 0.0
         state[i, L.SVY] = 0.0
         state[i, L.SW] = 0.0
+
+@ti.kernel
+def zero_clump_velocities(clump: nd):
+    """v = 0, omega = 0 for every clump (its members' rows are stopped by zero_velocities)."""
+    for c in range(clump.shape[0]):
+        clump[c, L.CVX] = 0.0
+        clump[c, L.CVY] = 0.0
+        clump[c, L.CW] = 0.0
 
 @ti.kernel
 def touch(a: nd):

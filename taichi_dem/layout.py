@@ -41,9 +41,19 @@ FLAG_MASK = 0xFF        # rebuild returns flags | (discs near segments << 8)
 # sum of normal contact force magnitudes.  Radius and mass ride along so that a partner's data is one line.
 SX, SY, SVX, SVY, SW, SR, SM, SF = 0, 1, 2, 3, 4, 5, 6, 7
 STATE_W = 8
-# --- props rows (float, N x 4): 1/m, 1/I, x and y at the last rebuild
+# --- props rows (float, N x 4): 1/m, 1/I, x and y at the last rebuild; 1/m = 1/I = 0 marks a clump
+# member (its clump is integrated instead, kernels._integrate_clumps)
 PIM, PII, PXR, PYR = 0, 1, 2, 3
 PROPS_W = 4
+# --- clump rows (float, M x CLUMP_W): COM x, y [m], angle [rad], vx, vy [m/s], omega [rad/s],
+# mass [kg], moment of inertia about the COM [kg m^2], cos and sin of the angle, then up to
+# MAX_MEMBERS member offsets (dx, dy) in the clump frame [m]; clump members (int, M x (1 + MAX_MEMBERS)):
+# [count, disc ids...].  A member's state row carries the clump mass in SM (the contact law's m_eff)
+# and, between the pair pass and the clump pass of a substep, its force and torque in the new
+# buffer's SVX, SVY, SW (kernels._substep).
+CX, CY, CA, CVX, CVY, CW, CM, CI, CCOS, CSIN, CD = range(11)
+MAX_MEMBERS = 4
+CLUMP_W = CD + 2 * MAX_MEMBERS
 # --- neighbour rows (int, N x (MAXN + 2)): [n_nbr, j_1..j_MAXN, wall slot (-1: no segment near)]
 # --- history rows (float, N x HW*MAXN): per neighbour [xi] (tangential spring, m), or [xi, mr]
 # (and rolling moment, N m) when the law has rolling resistance: hist_width(rolling) floats.

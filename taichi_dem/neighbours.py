@@ -151,14 +151,17 @@ def _wall_table(state: ti.template(), props: ti.template(), cells: ti.template()
 
 @ti.kernel
 def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, whist_old: nd,
-            wnbr_new: nd, whist_new: nd, geo: nd, iaux: nd, wlist: nd, n: ti.i32,
-            rolling: ti.template()) -> ti.i32:
+            wnbr_new: nd, whist_new: nd, geo: nd, iaux: nd, wlist: nd, cof: nd, n: ti.i32,
+            rolling: ti.template(), clumps: ti.template()) -> ti.i32:
     """Linked cells (cell >= largest diameter + skin, discs counting-sorted by cell), then each
     disc's sorted Verlet list of partners within r_i + r_j + skin, and a wall-table row for each
     disc with segments within r_i + skin, carrying the tangential and rolling history across by
     matching partner ids.  A disc's list and history are rebuilt in place (each disc reads only its
     own old row, copied first into a local array of NBR_CAP slots), so they are not double-buffered;
     the small wall table is.
+
+    With ``clumps``, ``cof`` (N,) gives each disc's clump (-1: free) and two members of one clump
+    are never listed (a clump is rigid: its members do not touch each other).
 
     Returns flags | (number of discs near segments << 8); WALL_OVERFLOW asks the host for a larger
     wall table (nothing is written to it then) and to call again."""
@@ -242,7 +245,10 @@ def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, wh
                             k0 = cells[c - 1]
                         for k in range(k0, cells[c]):
                             j = cells[nc + k]
-                            if j != i:
+                            other = j != i
+                            if ti.static(clumps):
+                                other = other and (cof[i] < 0 or cof[j] != cof[i])
+                            if other:
                                 dx = state[j, L.SX] - x
                                 dy = state[j, L.SY] - y
                                 rc = ri + state[j, L.SR] + skin

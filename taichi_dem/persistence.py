@@ -3,8 +3,9 @@ upgrade of format-1 saves.
 
 A save holds the model (as the constructor's arguments), the bodies and their poses, the time, and
 every device array a continuation needs (state, reference positions, neighbour and history rows,
-the wall table, energy and per-tag accumulators); a load rebuilds the arrays from them without
-listing neighbours again, so a continued run is the uninterrupted one, bit for bit.
+the wall table, energy and per-tag accumulators, the clump rows and members); a load rebuilds the
+arrays from them without listing neighbours again, so a continued run is the uninterrupted one,
+bit for bit.  Format 3 added the clumps; format-2 saves (no clumps) load as they are.
 """
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ from .bodies import Body, BodyRecord, Wall
 from .params import LinearSpringDashpot
 from .runtime import current
 
-FORMAT_VERSION = 2          # 2: wall-contact table apart from the per-disc history rows
+FORMAT_VERSION = 3          # 2: wall-contact table apart from the per-disc history rows; 3: clumps
+READS = (1, 2, 3)           # 1 is upgraded (_upgrade_v1); 2 is 3 without clumps
 
 
 def narrow_saved_rows(data, hw: int) -> int:
@@ -135,7 +137,9 @@ class Persistence:
                  ("wlist", lambda: self._wlist.to_numpy()), ("wnbr", lambda: self._wnbr[0].to_numpy()),
                  ("whist", lambda: f64(self._whist[0].to_numpy())), ("eacc", lambda: f64(self._eacc.to_numpy())),
                  ("seg_local", lambda: self._seg_local), ("seg_int", lambda: self._seg_int),
-                 ("tagacc", lambda: self._tagacc)]
+                 ("tagacc", lambda: self._tagacc),
+                 ("clump", lambda: self._clump_rows()), ("clump_members", lambda: self._cmem),
+                 ("clump_of_disc", lambda: self._cof), ("clump_share", lambda: self._cshare)]
         path = os.fspath(path)
         folder = os.path.dirname(os.path.abspath(path))
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp_", suffix=".npz")
@@ -170,10 +174,10 @@ class Persistence:
         if cfg.get("format_version") == 1:
             data = {k: z[k] for k in z.files}
             _upgrade_v1(data, meta)
-        elif cfg.get("format_version") != FORMAT_VERSION:
+        elif cfg.get("format_version") not in READS:
             raise ValueError(f"{path}: written in save format {cfg.get('format_version')}, this taichi_dem reads "
-                             f"format {FORMAT_VERSION}; regenerate the file (a coupled run's bed cache does so "
-                             "by itself)")
+                             f"formats {', '.join(map(str, READS))}; regenerate the file (a coupled run's bed "
+                             "cache does so by itself)")
         if current() is not None and cfg["precision"] != current()[1]:
             raise ValueError(f"{path} was written in {cfg['precision']}; this process runs {current()[1]}")
         sim = cls(law=LinearSpringDashpot(**cfg["law"]), gravity=tuple(cfg["gravity"]),
@@ -187,6 +191,14 @@ class Persistence:
         sim._x, sim._v, sim._w = st[:, :2], st[:, 2:4], st[:, 4]        # views; dropped after the build
         del st
         sim._r, sim._rho = data["radius"], data["density"]
+        if data.get("clump") is not None:                  # format 3; earlier saves have no clumps
+            sim._clump = np.asarray(data.pop("clump"), dtype=np.float64).reshape(-1, L.CLUMP_W)
+            sim._cmem = data.pop("clump_members").reshape(-1, 1 + L.MAX_MEMBERS).astype(np.int64)
+            sim._cof = data.pop("clump_of_disc").astype(np.int64)
+            sim._cshare = data.pop("clump_share").astype(np.float64)
+        else:
+            sim._cof = np.full(sim._r.shape[0], -1, dtype=np.int64)
+            sim._cshare = np.zeros(sim._r.shape[0])
         sim._seg_local, sim._seg_int = data["seg_local"].reshape(-1, 4), data["seg_int"].reshape(-1, 4)
         sim._tags = [(int(b), t) for b, t in meta["tags"]]
         for bd in meta["bodies"]:

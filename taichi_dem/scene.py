@@ -11,7 +11,9 @@ import math
 
 import numpy as np
 
+from . import layout as L
 from .bodies import Body, BodyRecord, Wall
+from .clumps import check_template, template_properties
 from .params import LinearSpringDashpot
 from .runtime import current
 
@@ -104,6 +106,13 @@ class Scene:
         self._w = np.zeros(0)
         self._r = np.zeros(0)
         self._rho = np.zeros(0)
+        # clumps: per disc its clump (-1: a free disc) and, for members, its share of the clump
+        # mass [kg]; per clump its row (layout CX..CD) and members (count, disc ids); constant
+        # after the build but for the clump's state, which the device holds from then on
+        self._cof = np.zeros(0, dtype=np.int64)
+        self._cshare = np.zeros(0)
+        self._clump = np.zeros((0, L.CLUMP_W))
+        self._cmem = np.zeros((0, 1 + L.MAX_MEMBERS), dtype=np.int64)
         # segments and bodies
         self._seg_local = np.zeros((0, 4))
         self._seg_int = np.zeros((0, 4), dtype=np.int64)   # body, tag, owns_a, owns_b
@@ -146,7 +155,71 @@ class Scene:
         self._w = np.concatenate([self._w, w])
         self._r = np.concatenate([self._r, r])
         self._rho = np.concatenate([self._rho, rho])
+        self._cof = np.concatenate([self._cof, np.full(n, -1, dtype=np.int64)])
+        self._cshare = np.concatenate([self._cshare, np.zeros(n)])
         return np.arange(start, start + n)
+
+    def add_clumps(self, x, members, density, *, angle=None, scale=None, v=None, omega=None) -> np.ndarray:
+        """Add M rigid clumps of one template: centres of mass x (M, 2) [m]; members (K, 3) rows
+        (dx, dy, r) [m] in the clump frame, 2 <= K <= 4 overlapping discs forming one connected body
+        (the offsets are taken from the template's area centroid, so x is the centre of mass);
+        density (M,) or scalar [kg/m^3]; angle (M,) initial rotation [rad] (default 0); scale (M,)
+        factor on offsets and radii (default 1); v (M, 2) [m/s], omega (M,) [rad/s].  Mass and
+        moment of inertia are those of the union of the member discs (overlaps counted once,
+        :func:`taichi_dem.clumps.union_moments`).  The members become discs K c .. K c + K - 1 of
+        this call's clumps, after the discs already added; returns the clump indices."""
+        if self._built:
+            raise RuntimeError("add_clumps must come before the first step or query of the state")
+        tmpl = check_template(members)
+        x = _as_real_array("x", x, (2,))
+        m = x.shape[0]
+        rho = _as_real_array("density", density, (), m)
+        if np.any(rho <= 0):
+            k = int(np.argmax(rho <= 0))
+            raise ValueError(f"density[{k}]={float(rho[k])!r} must be > 0 (kg/m^3)")
+        ang = np.zeros(m) if angle is None else _as_real_array("angle", angle, (), m)
+        sc = np.ones(m) if scale is None else _as_real_array("scale", scale, (), m)
+        if np.any(sc <= 0):
+            k = int(np.argmax(sc <= 0))
+            raise ValueError(f"scale[{k}]={float(sc[k])!r} must be > 0")
+        v = np.zeros((m, 2)) if v is None else _as_real_array("v", v, (2,), m)
+        w = np.zeros(m) if omega is None else _as_real_array("omega", omega, (), m)
+        off, r, area, j_c, share = template_properties(tmpl)
+        k = r.size
+        t = self.thickness_m
+        mass = rho * area * sc ** 2 * t                       # M = rho A t, A = union area, kg
+        inertia = rho * j_c * sc ** 4 * t                     # I = rho J t, J = int |p - G|^2 dA, kg m^2
+        c, s = np.cos(ang), np.sin(ang)
+        rows = np.zeros((m, L.CLUMP_W))
+        rows[:, L.CX:L.CY + 1] = x
+        rows[:, L.CA] = ang
+        rows[:, L.CVX:L.CVY + 1] = v
+        rows[:, L.CW] = w
+        rows[:, L.CM] = mass
+        rows[:, L.CI] = inertia
+        rows[:, L.CCOS], rows[:, L.CSIN] = c, s
+        d = sc[:, None, None] * off[None]                    # (M, K, 2) clump-frame offsets, m
+        rows[:, L.CD:L.CD + 2 * k] = d.reshape(m, 2 * k)
+        wx = c[:, None] * d[..., 0] - s[:, None] * d[..., 1]  # world-frame offsets R(angle) d, m
+        wy = s[:, None] * d[..., 0] + c[:, None] * d[..., 1]
+        start = self._x.shape[0]
+        ids = start + np.arange(m * k).reshape(m, k)
+        cm = np.full((m, 1 + L.MAX_MEMBERS), -1, dtype=np.int64)
+        cm[:, 0] = k
+        cm[:, 1:1 + k] = ids
+        c0 = self._clump.shape[0]
+        self._x = np.vstack([self._x, np.c_[(x[:, 0:1] + wx).ravel(), (x[:, 1:2] + wy).ravel()]])
+        # member velocity v + omega x r, m/s
+        self._v = np.vstack([self._v, np.c_[(v[:, 0:1] - w[:, None] * wy).ravel(),
+                                            (v[:, 1:2] + w[:, None] * wx).ravel()]])
+        self._w = np.concatenate([self._w, np.repeat(w, k)])
+        self._r = np.concatenate([self._r, (sc[:, None] * r[None]).ravel()])
+        self._rho = np.concatenate([self._rho, np.repeat(rho, k)])
+        self._cof = np.concatenate([self._cof, np.repeat(c0 + np.arange(m), k)])
+        self._cshare = np.concatenate([self._cshare, (mass[:, None] * share[None]).ravel()])
+        self._clump = np.vstack([self._clump, rows])
+        self._cmem = np.vstack([self._cmem, cm])
+        return np.arange(c0, c0 + m)
 
     def _new_tag(self, body_index, name):
         self._tags.append((body_index, name))
@@ -236,17 +309,48 @@ class Scene:
     def n_discs(self) -> int:
         return int(self._x.shape[0]) if not self._built else self._n
 
+    @property
+    def n_clumps(self) -> int:
+        return int(self._cmem.shape[0])
+
     def _mass(self):
-        return self._rho * math.pi * self._r ** 2 * self.thickness_m       # m = rho pi r^2 t, kg
+        """Per disc [kg]: rho pi r^2 t for a free disc, its share of the clump mass for a member."""
+        m = self._rho * math.pi * self._r ** 2 * self.thickness_m       # m = rho pi r^2 t, kg
+        mem = self._cof >= 0
+        m[mem] = self._cshare[mem]
+        return m
+
+    def _state_mass(self):
+        """The mass in each disc's state row [kg]: its own, or its clump's for a member (the
+        contact law's effective mass; the clump moves as one body)."""
+        m = self._mass()
+        mem = self._cof >= 0
+        m[mem] = self._clump[self._cof[mem], L.CM]
+        return m
+
+    def _clump_light_mass(self) -> np.ndarray:
+        """Per clump the least effective mass a contact on it can see [kg]: at a point p with
+        normal or tangent e, 1/m_eff = 1/M + ((p - X) x e)^2 / I <= 1/M + rho^2 / I, rho the
+        farthest member surface point from the centre of mass (max |d_k| + r_k)."""
+        if self.n_clumps == 0:
+            return np.zeros(0)
+        cm = self._cmem
+        ids = np.where(cm[:, 1:] >= 0, cm[:, 1:], 0)
+        d = self._clump[:, L.CD:].reshape(-1, L.MAX_MEMBERS, 2)
+        rho = np.where(cm[:, 1:] >= 0, np.hypot(d[..., 0], d[..., 1]) + self._r[ids], 0.0).max(axis=1)
+        return 1.0 / (1.0 / self._clump[:, L.CM] + rho ** 2 / self._clump[:, L.CI])
 
     def contact_time(self) -> float:
         """Duration [s] of the stiffest binary contact: the lightest pair of discs (m_eff = m/2) or
         the lightest disc on a segment (m_eff = m), with the stiffest mode: normal k_n or tangential
         3 k_t (a disc's rotation adds r^2/I = 2/m to 1/m, so the tangential mode sees 3 k_t / m_eff).
+        A clump counts with the least effective mass a contact on it can see,
+        1/(1/M + rho_max^2/I) (:meth:`_clump_light_mass`), below its smallest member's share.
         t_c = pi / (omega_0 sqrt(1 - zeta^2)) (Schwager & Poeschel 2008, Eq. 7)."""
         if self._r.size == 0:
             raise RuntimeError("add discs before asking for the time step")
-        m_min = float(np.min(self._mass()))
+        free = self._cof < 0
+        m_min = float(np.min(np.concatenate([self._mass()[free], self._clump_light_mass()])))
         tc = math.inf
         for law, meff in ((self.law, 0.5 * m_min), (self.wall_law, m_min)):
             k = max(law.k_n, 3.0 * law.k_t)
@@ -284,7 +388,8 @@ class Scene:
         return self._r.copy()
 
     def masses(self) -> np.ndarray:
-        """Disc masses (N,) [kg] = density pi r^2 thickness."""
+        """Disc masses (N,) [kg] = density pi r^2 thickness; for a clump member its share of the
+        clump mass, M r_k^2 / sum r^2 (so the masses add up to the total mass)."""
         return self._mass()
 
     def _domain(self):
@@ -319,6 +424,10 @@ class Scene:
         bound = self.max_overlap_fraction
         if x.shape[0] > 1:
             pairs = cKDTree(x).query_pairs(2.0 * float(r.max()), output_type="ndarray")
+            if pairs.size:
+                cof = self._cof
+                own = cof[pairs[:, 0]]
+                pairs = pairs[(own < 0) | (own != cof[pairs[:, 1]])]   # a clump's members overlap
             if pairs.size:
                 d = np.hypot(*(x[pairs[:, 0]] - x[pairs[:, 1]]).T)
                 ov = r[pairs[:, 0]] + r[pairs[:, 1]] - d
