@@ -15,23 +15,13 @@ import numpy as np
 
 from mechanism.model import GRAVITY_M_S2 as G   # g (m/s^2, along -y): the DEM-only cases use the mechanism's default
 
+from coupling.studies.calibration.scene import lift, rough_floor
 from coupling.studies.validation import plotting
 from coupling.studies.validation.dem import Material, area_fraction, settle_after, surface_height, td
 from coupling.studies.validation.report import Measured
 from coupling.studies.validation.runner import Context, case_group
 
 HEX_PACKING = math.pi / (2.0 * math.sqrt(3.0))      # area fraction of the hexagonal disc packing [-]
-
-
-def rough_floor(sim, x0: float, x1: float, r_mean: float) -> None:
-    """A sawtooth of static segments (teeth r_mean high, 2 r_mean apart) standing in for the usual
-    base layer of glued particles: without it the bottom discs roll away and no heap forms."""
-    pitch, h = 2.0 * r_mean, r_mean
-    xs = np.arange(x0, x1 + 1e-12, pitch)
-    for a, b in zip(xs[:-1], xs[1:]):
-        m = 0.5 * (a + b)
-        sim.add_segment((float(a), 0.0), (float(m), h))
-        sim.add_segment((float(m), h), (float(b), 0.0))
 
 
 def repose_test(material: Material, r_mean: float, width: float, height: float, seed: int = 3,
@@ -52,12 +42,7 @@ def repose_test(material: Material, r_mean: float, width: float, height: float, 
     sim.add_discs(x=pos, radius=rad, density=np.full(len(rad), material.density_kg_m3))
     s1 = settle_after(sim, ke_per_disc_J=1e-7, max_s=2.0, check_every_s=0.05, min_s=0.3)
     # lift the gate along its own line at a constant speed until it clears the column
-    y, chunk = 0.0, 0.01
-    while y < 1.3 * height:
-        gate.set_pose(width, y, 0.0, vx=0.0, vy=lift_speed_m_s, omega=0.0)
-        sim.advance(chunk)
-        y += lift_speed_m_s * chunk
-    gate.set_pose(width, 10.0 * height, 0.0)          # out of reach
+    lift(sim, gate, width, 1.3 * height, lift_speed_m_s, park_y=10.0 * height, chunk_s=0.01)   # then out of reach
     s2 = settle_after(sim, ke_per_disc_J=1e-8, max_s=3.0, check_every_s=0.1, min_s=0.5)
     p = np.asarray(sim.positions())
     rr = np.asarray(sim.radii())

@@ -1,0 +1,28 @@
+# Dry sand: initial disc micro-parameters (NOT calibrated; run python -m coupling.calibrate dry_sand).
+name: dry_sand
+description: dry, clean quartz sand (loose to medium dense)
+contact:
+  solid_density_kg_m3: 2650.0     # quartz grains; a 2-D bed is denser than a 3-D one (docs/CALIBRATION.md)
+  k_n_N_m: 1.0e6                  # per metre of disc thickness
+  k_t_ratio: 0.2857
+  restitution: 0.3
+  friction: 0.5
+  wall_friction: 0.5
+  rolling_friction: 0.1
+  cohesion_N: 0.0
+bed:
+  radius_m: 0.01
+  radius_spread: 0.2
+shape:
+  kind: disc
+targets:
+  repose_deg: {value: 25.0, tolerance: 5.0, source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): dry sand 20-30 deg"}
+  friction_angle_deg: {value: 34.0, tolerance: 6.0, source: "Das, Principles of Geotechnical Engineering (7th ed., 2010), typical drained friction angles of sands: about 28-40 deg, loose to dense"}
+  residual_friction_angle_deg: {value: 33.0, tolerance: 3.0, source: "Bolton (1986), The strength and dilatancy of sands, Geotechnique 36(1) 65-78: critical-state angle of quartz sand about 33 deg"}
+  cohesion_Pa: {value: 0.0, tolerance: 1000.0, source: "dry clean sand is cohesionless (c' = 0; e.g. Das 2010)"}
+  bulk_density_kg_m3: {value: 1510.0, tolerance: 90.0, source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
+  bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
+calibrated: {}
+tests:
+  normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
+  compression_stresses_Pa: [2000.0, 20000.0]

@@ -1,0 +1,252 @@
+"""A soil material file (``configs/materials/NAME.yaml``) parsed once into frozen, validated objects.
+
+Validation is pydantic 2 in the style of :mod:`coupling.core.config` (``extra="forbid"``,
+``frozen=True``); every error is a ``key.path: what is wrong (got ...; allowed: ...)`` line of a
+:class:`coupling.core.config.ConfigError` (exit 2 at the command line, nothing written).
+
+Sections:
+
+- ``contact``: the DEM contact micro-parameters (SI).  2-D convention of the engine (discs are
+  cylinders of thickness t, see ``taichi_dem``): ``k_n_N_m`` and ``cohesion_N`` are for a disc 1 m
+  thick, i.e. per metre of depth; a run with thickness t uses t k_n and t cohesion_N.  The
+  calibration tests use t = 1 m, so their stresses are force per metre / length [Pa].
+- ``bed``: mean particle radius and spread (radii uniform in r (1 +- spread)) of the calibration beds.
+- ``shape``: ``kind: disc``, or ``kind: clump`` with 2-4 ``members`` rows (dx, dy, r) in units of
+  the bed's ``radius_m`` (each clump is the template scaled by its size, r (1 +- spread) / radius_m,
+  at a random angle, built by ``taichi_dem.Simulation.add_clumps``); members must overlap into one
+  connected body.  :func:`require_engine_shape` refuses clumps on an engine without ``add_clumps``.
+- ``targets``: what the calibration should reach, each ``{value, tolerance, source}`` in the units of
+  its key name; pass = |measured - value| <= tolerance.
+- ``calibrated``: values measured by ``python -m coupling.calibrate`` (copied in by hand, never
+  invented); ``null`` until measured.
+- ``tests``: settings of the calibration tests (normal stresses of the shear box, compression steps).
+
+:func:`load_material` takes a path or a bare name (``common_earth`` -> configs/materials/common_earth.yaml).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal, Optional
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from coupling.core.config import ConfigError, format_validation_error
+
+MATERIALS_DIR = Path(__file__).resolve().parents[2] / "configs" / "materials"
+TARGET_KEYS = ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
+               "bulk_density_kg_m3", "bulk_stiffness_Pa")
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ContactSection(_Section):
+    solid_density_kg_m3: float = Field(2650.0, ge=100.0, le=20000.0, description="particle solid density")
+    k_n_N_m: float = Field(1.0e6, ge=1e2, le=1e12,
+                           description="normal contact stiffness of a disc 1 m thick (N/m per m of depth)")
+    k_t_ratio: float = Field(2.0 / 7.0, gt=0.0, le=1.0, description="tangential / normal stiffness")
+    restitution: float = Field(0.3, ge=0.01, le=1.0, description="normal coefficient of restitution")
+    friction: float = Field(0.5, ge=0.0, le=2.0, description="Coulomb friction coefficient, particle-particle")
+    wall_friction: float = Field(0.5, ge=0.0, le=2.0, description="Coulomb friction coefficient, particle-wall")
+    rolling_friction: float = Field(0.0, ge=0.0, le=1.0, description="rolling resistance coefficient mu_r")
+    cohesion_N: float = Field(0.0, ge=0.0, le=1e9,
+                              description="constant pull while two particles overlap (N per m of depth)")
+
+
+class BedSection(_Section):
+    radius_m: float = Field(0.01, ge=1e-4, le=1.0, description="mean particle radius of the calibration beds")
+    radius_spread: float = Field(0.2, ge=0.0, le=0.5, description="radii uniform in r (1 +- spread)")
+
+
+class ShapeSection(_Section):
+    kind: Literal["disc", "clump"] = "disc"
+    members: tuple[tuple[float, float, float], ...] = Field(
+        (), max_length=4,
+        description="clump template rows (dx, dy, r) in units of the particle radius, 2 to 4 members "
+                    "(taichi_dem's limit); kind: clump only")
+
+    @model_validator(mode="after")
+    def _members(self):
+        if self.kind == "disc":
+            if self.members:
+                raise ValueError("members: only for kind: clump (a disc has none)")
+            return self
+        m = self.members
+        if len(m) < 2:
+            raise ValueError(f"members: a clump needs at least 2 member rows (dx, dy, r); got {len(m)}")
+        for k, (_, _, r) in enumerate(m):
+            if not r > 0.0:
+                raise ValueError(f"members.{k}: radius {r} must be > 0 (units of the particle radius)")
+        # members must form one connected body through overlaps (a union-find over the pairs)
+        parent = list(range(len(m)))
+
+        def root(i):
+            while parent[i] != i:
+                i = parent[i]
+            return i
+
+        for i in range(len(m)):
+            for j in range(i + 1, len(m)):
+                if math.hypot(m[i][0] - m[j][0], m[i][1] - m[j][1]) < m[i][2] + m[j][2]:
+                    parent[root(i)] = root(j)
+        lone = [k for k in range(len(m)) if root(k) != root(0)]
+        if lone:
+            raise ValueError(f"members.{lone[0]}: does not overlap the clump of member 0 (members "
+                             f"{', '.join(map(str, lone))} are apart); members must overlap into one body")
+        return self
+
+
+class _Target(_Section):
+    tolerance: float = Field(ge=0.0, description="pass when |measured - value| <= tolerance (same units)")
+    source: str = Field(min_length=3, description="citation of the target value")
+
+    def passes(self, measured: Optional[float]) -> bool:
+        return measured is not None and math.isfinite(measured) and abs(measured - self.value) <= self.tolerance
+
+
+class AngleTarget(_Target):
+    value: float = Field(gt=0.0, lt=90.0, description="angle in degrees")
+
+
+class CohesionTarget(_Target):
+    value: float = Field(ge=0.0, le=1e7, description="Mohr-Coulomb cohesion in Pa")
+
+
+class DensityTarget(_Target):
+    value: float = Field(gt=0.0, le=2e4, description="bulk density in kg/m^3")
+
+
+class StiffnessTarget(_Target):
+    value: float = Field(gt=0.0, le=1e12, description="constrained (oedometric) modulus in Pa")
+
+
+class TargetsSection(_Section):
+    """Every key is optional; a missing target is reported as not set (no pass flag)."""
+    # the annotations are the target types themselves (not Optional) so that error messages can
+    # name the allowed range; a missing key is None and never validated
+    repose_deg: AngleTarget = None
+    friction_angle_deg: AngleTarget = None
+    residual_friction_angle_deg: AngleTarget = None
+    cohesion_Pa: CohesionTarget = None
+    bulk_density_kg_m3: DensityTarget = None
+    bulk_stiffness_Pa: StiffnessTarget = None
+
+
+class CalibratedSection(_Section):
+    """Measured values (from calibration.json); null until measured."""
+    repose_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
+    friction_angle_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
+    residual_friction_angle_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
+    cohesion_Pa: Optional[float] = None
+    bulk_density_kg_m3: Optional[float] = Field(None, gt=0.0)
+    bulk_stiffness_Pa: Optional[float] = None
+    measured_by: Optional[str] = Field(None, description="the command and commit that measured them")
+
+
+class TestsSection(_Section):
+    normal_stresses_Pa: tuple[float, ...] = Field(
+        (5.0e3, 1.0e4, 2.0e4), min_length=3, max_length=8,
+        description="normal stresses of the direct shear box (at least three)")
+    compression_stresses_Pa: tuple[float, float] = Field(
+        (2.0e3, 2.0e4), description="confined compression: seating stress and largest stress (keep the "
+                                    "largest below about 0.02 k_n / d so overlaps stay a few per cent)")
+
+    @model_validator(mode="after")
+    def _positive(self):
+        for k, s in enumerate(self.normal_stresses_Pa):
+            if not 0.0 < s <= 1e8:
+                raise ValueError(f"normal_stresses_Pa.{k}: {s} must be in (0, 1e8] Pa")
+        a, b = self.compression_stresses_Pa
+        if not 0.0 < a < b <= 1e9:
+            raise ValueError(f"compression_stresses_Pa: need 0 < seating {a} < largest {b} <= 1e9 Pa")
+        return self
+
+
+class MaterialSpec(_Section):
+    name: str = Field(min_length=1, max_length=60, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    contact: ContactSection = ContactSection()
+    bed: BedSection = BedSection()
+    shape: ShapeSection = ShapeSection()
+    targets: TargetsSection = TargetsSection()
+    calibrated: CalibratedSection = CalibratedSection()
+    tests: TestsSection = TestsSection()
+
+    def law(self, **over):
+        """The particle-particle contact law (``taichi_dem.LinearSpringDashpot``, thickness 1 m);
+        keyword arguments replace its fields (``friction=0.0``)."""
+        import taichi_dem as td
+
+        c = self.contact
+        d = dict(k_n=c.k_n_N_m, restitution=c.restitution, friction=c.friction, k_t_ratio=c.k_t_ratio,
+                 rolling_friction=c.rolling_friction, cohesion_N=c.cohesion_N)
+        d.update(over)
+        return td.LinearSpringDashpot(**d)
+
+    def wall_law(self, **over):
+        """The particle-wall law: the particle law with ``wall_friction`` and no cohesion."""
+        d = dict(friction=self.contact.wall_friction, cohesion_N=0.0)
+        d.update(over)
+        return self.law(**d)
+
+
+def replace_section(mat: MaterialSpec, section: str, **changes) -> MaterialSpec:
+    """A copy of ``mat`` with keys of one section replaced, validated like the file (a variant is a
+    replace): ``replace_section(mat, "contact", friction=0.0)``."""
+    raw = mat.model_dump(mode="python", exclude_none=True)
+    raw[section] = dict(raw.get(section, {}), **changes)
+    return _validate(raw)
+
+
+def with_contact(mat: MaterialSpec, **changes) -> MaterialSpec:
+    return replace_section(mat, "contact", **changes)
+
+
+def with_bed(mat: MaterialSpec, **changes) -> MaterialSpec:
+    return replace_section(mat, "bed", **changes)
+
+
+def material_path(name_or_path: str | Path) -> Path:
+    """A path as given, or a bare name resolved to ``configs/materials/NAME.yaml``."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.parent != Path("."):
+        return p
+    return MATERIALS_DIR / f"{p.name}.yaml"
+
+
+def load_material(name_or_path: str | Path) -> MaterialSpec:
+    """Read and validate a material file (path, or name in configs/materials/).  Raises ConfigError."""
+    path = material_path(name_or_path)
+    if not path.is_file():
+        known = sorted(q.stem for q in MATERIALS_DIR.glob("*.yaml"))
+        raise ConfigError([f"material file {str(path)!r} does not exist (library: {', '.join(known)})"])
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError([f"{path}: not valid YAML ({exc})"]) from exc
+    if not isinstance(raw, dict):
+        raise ConfigError([f"{path}: top level must be a mapping (keys: {', '.join(MaterialSpec.model_fields)})"])
+    raw = dict(raw)
+    raw.setdefault("name", path.stem)
+    return _validate(raw)
+
+
+def _validate(raw: dict) -> MaterialSpec:
+    try:
+        return MaterialSpec.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, MaterialSpec)) from None
+
+
+def require_engine_shape(mat: MaterialSpec) -> None:
+    """ConfigError unless the engine can build the material's particles (clumps need
+    ``Simulation.add_clumps``, which this taichi_dem does not have yet)."""
+    if mat.shape.kind == "clump":
+        import taichi_dem as td
+
+        if getattr(td.Simulation, "add_clumps", None) is None:
+            raise ConfigError(["shape.kind: 'clump' needs taichi_dem.Simulation.add_clumps, which this "
+                               "engine does not have yet (allowed now: disc)"])

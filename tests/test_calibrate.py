@@ -1,0 +1,291 @@
+"""Soil calibration tests (coupling.studies.calibration) and ``python -m coupling.calibrate``: the fits
+against closed forms, the shear box against itself, compression and density against lattices, the CLI
+and the material schema.  DEM cases are small (100-400 discs, seconds each)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from coupling.core.config import ConfigError
+from coupling.core.material import MaterialSpec, load_material, with_contact
+
+ROOT = Path(__file__).resolve().parents[1]
+LIBRARY = ("dry_sand", "moist_sand", "common_earth", "gravel", "blasted_overburden")
+
+
+def material(**contact) -> MaterialSpec:
+    return with_contact(MaterialSpec(name="test"), **contact)
+
+
+# ------------------------------------------------------------------ fits (no DEM)
+def test_mohr_coulomb_exact_line():
+    from coupling.studies.calibration.shear import mohr_coulomb
+
+    s = np.array([5e3, 1e4, 2e4, 4e4])
+    f = mohr_coulomb(s, 3000.0 + s * math.tan(math.radians(31.0)))
+    assert f["cohesion_Pa"] == pytest.approx(3000.0, abs=1e-6)
+    assert f["friction_angle_deg"] == pytest.approx(31.0, abs=1e-9)
+    assert f["cohesion_se_Pa"] < 1e-6 and f["friction_angle_se_deg"] < 1e-9
+
+
+def test_mohr_coulomb_standard_errors_closed_form():
+    """Ordinary least squares: s^2 = SSR / (n - 2), se_b = s / sqrt(Sxx), se_c = s sqrt(1/n + mean^2 / Sxx)
+    (e.g. Montgomery & Runger, Applied Statistics, Sec. 11-4); se_phi = se_b / (1 + b^2) rad."""
+    from coupling.studies.calibration.shear import mohr_coulomb
+
+    rng = np.random.default_rng(4)
+    s = np.array([5e3, 1e4, 2e4, 3e4, 4e4])
+    t = 2000.0 + 0.6 * s + rng.normal(0.0, 400.0, s.size)
+    f = mohr_coulomb(s, t)
+    n, sm = s.size, s.mean()
+    sxx = np.sum((s - sm) ** 2)
+    b = np.sum((s - sm) * (t - t.mean())) / sxx
+    c = t.mean() - b * sm
+    sd = math.sqrt(np.sum((t - c - b * s) ** 2) / (n - 2))
+    assert f["slope"] == pytest.approx(b, rel=1e-12)
+    assert f["cohesion_Pa"] == pytest.approx(c, rel=1e-9)
+    assert f["slope_se"] == pytest.approx(sd / math.sqrt(sxx), rel=1e-9)
+    assert f["cohesion_se_Pa"] == pytest.approx(sd * math.sqrt(1.0 / n + sm ** 2 / sxx), rel=1e-9)
+    assert f["friction_angle_se_deg"] == pytest.approx(math.degrees(sd / math.sqrt(sxx) / (1 + b * b)), rel=1e-9)
+    # the recovered values lie within a few standard errors of the truth (2000 Pa, atan 0.6)
+    assert abs(f["cohesion_Pa"] - 2000.0) < 4 * f["cohesion_se_Pa"]
+    assert abs(f["friction_angle_deg"] - math.degrees(math.atan(0.6))) < 4 * f["friction_angle_se_deg"]
+    with pytest.raises(ValueError):
+        mohr_coulomb(s[:2], t[:2])
+
+
+@pytest.mark.parametrize("left_deg, right_deg", [(30.0, 20.0), (12.0, 38.0)])
+def test_flank_fit_recovers_slopes_of_discs_on_lines(left_deg, right_deg):
+    """Discs of radius r laid with their tops on two straight flanks meeting at a peak: both fitted
+    angles equal the lines' (to the bin discretisation)."""
+    from coupling.studies.calibration.scene import fit_flanks
+    from coupling.studies.validation.dem import surface_height
+
+    r, hpk = 0.005, 0.3
+    xl, xr = -hpk / math.tan(math.radians(left_deg)), hpk / math.tan(math.radians(right_deg))
+    xs = np.arange(xl, xr, 0.5 * r)
+    top = np.where(xs < 0, hpk + xs * math.tan(math.radians(left_deg)), hpk - xs * math.tan(math.radians(right_deg)))
+    pos = np.c_[xs, top - r]
+    # a filled interior below the surface discs, which must not change the profile
+    inner = np.c_[xs, 0.5 * (top - r)]
+    f = fit_flanks(*surface_height(np.r_[pos, inner], np.full(2 * len(xs), r), xl, xr, 2 * r))
+    assert f["left"]["angle_deg"] == pytest.approx(left_deg, abs=0.5)
+    assert f["right"]["angle_deg"] == pytest.approx(right_deg, abs=0.5)
+    assert f["mean_deg"] == pytest.approx(0.5 * (left_deg + right_deg), abs=0.5)
+
+
+def test_inertial_number_formula():
+    from coupling.studies.calibration.scene import inertial_number
+
+    assert inertial_number(2.0, 0.01, 2500.0, 1e4) == pytest.approx(2.0 * 0.01 * math.sqrt(0.25))
+
+
+# ------------------------------------------------------------------ shear box against itself
+SHEAR = dict(length_m=0.48, height_m=0.16, travel_d=8.0, inertial=5e-3, seed=2)
+
+
+@pytest.fixture(scope="module")
+def shear_runs(taichi_runtime):
+    from coupling.studies.calibration.shear import shear_box
+
+    mat = material()
+    runs = {mu: shear_box(mat, 1e4, law_over={"friction": mu}, **SHEAR) for mu in (0.0, 0.1, 0.2)}
+    runs["long"] = shear_box(mat, 1e4, law_over={"friction": 0.2}, **dict(SHEAR, length_m=0.72))
+    return runs
+
+
+def test_shear_box_frictionless_discs_low_angle(shear_runs):
+    """Frictionless discs shear at a small but positive macroscopic friction, mu* about 0.1
+    (phi about 6 deg: Peyneau & Roux, PRE 78, 011307, 2008, for frictionless spheres; 2-D disc packings
+    alike): the residual angle lies between 1 and 15 deg, far below frictional discs'."""
+    r = shear_runs[0.0]
+    phi = math.degrees(math.atan(r["residual_ratio"]))
+    assert 1.0 < phi < 15.0, phi
+    assert r["inertial_number"] <= 5e-3 * 1.001
+    assert r["sigma_Pa"].mean() == pytest.approx(1e4, rel=0.05)     # the servo held the normal stress
+
+
+def test_shear_box_doubling_friction_raises_angle(shear_runs):
+    """mu 0.1 -> 0.2 raises the residual angle by more than 2 deg (measured: 14.2 -> 17.8 deg; 2-D disc
+    packings' macroscopic friction rises steeply with mu below about 0.3 and then saturates: 0.4 read
+    lower than 0.2 in this small box, within its scatter)."""
+    lo, hi = shear_runs[0.1]["residual_ratio"], shear_runs[0.2]["residual_ratio"]
+    assert shear_runs[0.0]["residual_ratio"] < lo < hi
+    assert math.degrees(math.atan(hi)) - math.degrees(math.atan(lo)) > 2.0
+    assert shear_runs[0.2]["peak_ratio"] >= hi
+
+
+def test_shear_box_independent_of_box_length(shear_runs):
+    """Boxes 24 and 36 diameters long (8 high, smooth walls) give the same residual tau/sigma within
+    0.07 (about 4 deg)."""
+    a, b = shear_runs[0.2], shear_runs["long"]
+    assert b["n_discs"] > 1.3 * a["n_discs"]
+    assert abs(a["residual_ratio"] - b["residual_ratio"]) < 0.07, (a["residual_ratio"], b["residual_ratio"])
+
+
+# ------------------------------------------------------------------ compression and density on lattices
+def _hex(ncol: int, nrow: int, r: float):
+    import taichi_dem as td
+
+    x = td.hex_lattice(0.0, 0.0, 2 * r * ncol, 2 * r * (nrow + 2), 2 * r, margin=r)
+    ys = np.unique(np.round(x[:, 1], 9))
+    x = x[x[:, 1] < ys[nrow - 1] + 1e-9]
+    return x, np.full(len(x), r)
+
+
+@pytest.fixture(scope="module")
+def hex_compression(taichi_runtime):
+    from coupling.studies.calibration.compression import confined_compression
+
+    r, ncol, nrow = 0.01, 12, 10
+    x, rad = _hex(ncol, nrow, r)
+    out = {}
+    for k_n in (1e6, 2e6):
+        out[k_n] = confined_compression(material(k_n_N_m=k_n), width_m=2 * r * ncol, height_m=0.2, positions=x,
+                                        radii=rad, gravity_m_s2=0.0, law_over={"friction": 0.5},
+                                        stresses_Pa=(1e3, 2e4), n_steps=3)
+    return out, (r, ncol, nrow)
+
+
+def test_compression_hex_lattice_closed_form(hex_compression):
+    """Equal discs on a hexagonal lattice, tangential springs not sliding (mu = 0.5 > k_t / (sqrt 3 k_n)):
+    the platen's sigma / strain matches the lattice modulus (sqrt 3 / 4)(3 k_n + k_t) in series with the
+    wall contacts (compression.hex_column_modulus) within 6 % (the odd rows' free ends at the side walls)."""
+    from coupling.studies.calibration.compression import hex_column_modulus
+
+    res, (r, ncol, nrow) = hex_compression
+    k_n = 1e6
+    want = hex_column_modulus(k_n, 2.0 / 7.0 * k_n, nrow, r)
+    assert res[k_n]["modulus_Pa"] == pytest.approx(want, rel=0.06)
+    assert res[k_n]["r2"] > 0.999                 # linear springs: a straight line
+
+
+def test_compression_modulus_scales_with_k_n(hex_compression):
+    res, _ = hex_compression
+    assert res[2e6]["modulus_Pa"] / res[1e6]["modulus_Pa"] == pytest.approx(2.0, rel=0.02)
+
+
+def test_bulk_density_hex_lattice_and_settled_bed(taichi_runtime):
+    """A hexagonal lattice of touching equal discs has area fraction pi / (2 sqrt 3) (Thue): the bulk
+    density is that times rho_s within 1 %; a settled bed's phi rho_s agrees with the mass of the discs
+    counted in the window over its area within 3 %, and lies between 0.7 and the hexagonal bound."""
+    from coupling.studies.calibration.density import bulk_density, bulk_density_of, settled_box
+
+    mat = material()
+    r, ncol, nrow = 0.01, 20, 20
+    x, rad = _hex(ncol, nrow, r)
+    sim, _ = settled_box(mat, width_m=2 * r * ncol, height_m=0.4, positions=x, radii=rad, gravity_m_s2=0.0)
+    d = bulk_density_of(sim, 2650.0, r, 2 * r * ncol)
+    hexphi = math.pi / (2.0 * math.sqrt(3.0))
+    assert d["bulk_density_kg_m3"] == pytest.approx(hexphi * 2650.0, rel=0.01)
+    b = bulk_density(mat, width_m=0.5, height_m=0.35, seed=3)
+    assert b["bulk_density_kg_m3"] == pytest.approx(b["bulk_density_counted_kg_m3"], rel=0.03)
+    assert 0.7 < b["area_fraction"] < hexphi
+
+
+# ------------------------------------------------------------------ the material schema and the CLI
+@pytest.mark.parametrize("name", LIBRARY)
+def test_library_materials_load_with_cited_targets(name):
+    m = load_material(name)
+    assert m.name == name and m.shape.kind == "disc"
+    for k in ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
+              "bulk_density_kg_m3", "bulk_stiffness_Pa"):
+        t = getattr(m.targets, k)
+        assert t is not None and len(t.source) > 20, k
+    assert all(v is None for k, v in m.calibrated.model_dump().items())     # nothing faked
+    assert load_material(ROOT / "configs" / "materials" / f"{name}.yaml") == m
+    assert m.targets.cohesion_Pa.value > 0 or m.contact.cohesion_N == 0 or name == "dry_sand"
+
+
+def _bad(tmp_path, change):
+    raw = yaml.safe_load((ROOT / "configs" / "materials" / "dry_sand.yaml").read_text())
+    change(raw)
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    return p
+
+
+BAD = [
+    (lambda d: d["contact"].update(stiffness=1.0), "contact.stiffness: unknown key"),
+    (lambda d: d["targets"]["repose_deg"].update(value=95.0), "targets.repose_deg.value"),
+    (lambda d: d["targets"]["cohesion_Pa"].update(value=-5.0), "targets.cohesion_Pa.value"),
+    (lambda d: d["targets"]["bulk_density_kg_m3"].update(value=0.0), "targets.bulk_density_kg_m3.value"),
+    (lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0], [3.0, 0, 1.0]]}), "shape: members.1"),
+    (lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0]] * 5}), "shape.members"),
+    (lambda d: d.update(shape={"kind": "disc", "members": [[0, 0, 1.0], [0.5, 0, 1.0]]}), "shape: members: only for kind: clump"),
+]
+
+
+@pytest.mark.parametrize("change, key", BAD)
+def test_bad_material_exits_2_naming_key_and_writes_nothing(tmp_path, change, key, capsys):
+    from coupling.calibrate import main
+
+    p = _bad(tmp_path, change)
+    out = tmp_path / "out"
+    assert main([str(p), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert key in err, err
+    assert not out.exists()
+    with pytest.raises(ConfigError):
+        load_material(p)
+
+
+def test_clumps_refused_on_an_engine_without_add_clumps(tmp_path, monkeypatch, capsys):
+    import taichi_dem as td
+    from coupling.calibrate import main
+
+    p = _bad(tmp_path, lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0], [0.8, 0, 0.8]]}))
+    monkeypatch.setattr(td.Simulation, "add_clumps", None, raising=False)     # an engine without clumps
+    assert main([str(p), "--out", str(tmp_path / "out")]) == 2
+    assert "shape.kind: 'clump' needs taichi_dem.Simulation.add_clumps" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_calibrate_cli_tiny_material_writes_all_keys(taichi_runtime, tmp_path):
+    from coupling.calibrate import main
+
+    out = tmp_path / "cal"
+    assert main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny"]) == 0
+    res = json.loads((out / "calibration.json").read_text())
+    keys = ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
+            "bulk_density_kg_m3", "bulk_stiffness_Pa")
+    for k in keys:
+        assert isinstance(res[k], float) and math.isfinite(res[k]), k
+        assert res["targets"][k]["source"] and isinstance(res["pass"][k], bool), k
+    assert 0.0 < res["repose_deg"] < 90.0 and res["bulk_stiffness_Pa"] > 0 and res["bulk_density_kg_m3"] > 0
+    assert res["pass"]["bulk_density_kg_m3"] == (abs(res["bulk_density_kg_m3"] - 1510.0) <= 90.0)
+    rep = res["tests"]["repose"]
+    for method in ("poured_heap", "lifted_cylinder"):
+        run = rep[method]["runs"][0]
+        assert run["n_discs"] > 20 and run["seed"] == 1 and run["wall_s"] > 0, method
+        assert set(run["fit"]) >= {"left", "right", "mean_deg"}
+    assert res["repose_status"] and res["tests"]["compression"]["n_discs"] > 50
+    sh = res["tests"]["shear"]
+    assert len(sh["runs"]) == 3 and all(r["inertial_number"] > 0 and r["n_discs"] > 50 for r in sh["runs"])
+    assert "friction_angle_se_deg" in sh["peak"] and "cohesion_se_Pa" in sh["residual"]
+    assert sh["quasi_static"] is False and sh["inertial_number_max"] > 5e-3      # tiny shears at I = 1e-2
+    for f in ("repose.png", "shear.png", "compression.png", "density.png", "repose.json", "shear.json",
+              "compression.json"):
+        assert (out / f).stat().st_size > 0, f
+
+
+def test_clump_material_builds_and_settles(taichi_runtime):
+    """kind: clump goes through Simulation.add_clumps: two overlapping discs per particle (template in
+    units of the radius), a settled bed whose area fraction (of the union of members) is that of a
+    loose packing, and the mass of the clumps equals rho x union area (the counted density agrees)."""
+    import taichi_dem as td
+
+    if not hasattr(td.Simulation, "add_clumps"):
+        pytest.skip("this taichi_dem has no add_clumps")
+    from coupling.core.material import replace_section
+    from coupling.studies.calibration.density import bulk_density
+
+    mat = replace_section(MaterialSpec(name="clumpy"), "shape", kind="clump",
+                          members=[[-0.5, 0.0, 0.8], [0.5, 0.0, 0.8]])
+    b = bulk_density(mat, width_m=0.3, height_m=0.2, seed=2)
+    assert b["n_discs"] % 2 == 0 and b["n_discs"] > 60
+    assert 0.6 < b["area_fraction"] < math.pi / (2 * math.sqrt(3))
+    assert b["bulk_density_kg_m3"] == pytest.approx(b["bulk_density_counted_kg_m3"], rel=0.05)
