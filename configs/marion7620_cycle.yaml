@@ -1,28 +1,39 @@
 # A whole dragline cycle on the physical front end (issue 14): lower, dig, hoist out, carry, dump.
 # The bucket hangs on elastic, tension-only ropes reeled by Ward-Leonard drives; nothing holds its
 # pitch or path; every phase is a pair of winch commands (mechanism/motors.py, + hauls in), started
-# by a trigger. Swing is 2-D-less: "carry" holds the loaded bucket in the air where a real machine
-# would swing it, then "dump" pays the drag out so the bucket tips on its hoist chains.
-#   python -m coupling.run configs/marion7620_cycle.yaml [--gif]        (~10 min on 2 cores)
+# by a trigger. The rigging is the chained one (docs/MECHANISM.md, "Chains and rigging nodes"): hoist
+# chains from a spreader to trunnions behind the centre of mass, drag chains from a junction to hitches
+# low on the cheeks, and a dump rope from the junction over a block on the spreader to the arch. While
+# the drag pulls, the dump rope holds the lip up; when the drag's pull falls, the bucket tips on its
+# trunnions and empties. There is no swing in 2-D: in "dump" the drag pays out and the loaded bucket
+# swings out on the hoist rope toward the boom point, and the drag's pull falls only as it nears it
+# (a Ward-Leonard drive pays out at most at its no-load speed), so the bed reaches out under the boom
+# point to catch the spoil.
+#   python -m coupling.run configs/marion7620_cycle.yaml [--gif]        (~8-12 min on 2 cores)
 run:
-  duration_s: 14.0
+  duration_s: 27.0
   output_interval_s: 0.05
   seed: 11
 mechanism:
   config: marion7620_physical.yaml
   overrides:
-    physical.initial.com_m: [55.0, -6.0]   # [E] hanging at rest 6 m below the tub, 22 m inside the boom point
-    physical.dump_rope: null               # docs/COUPLING.md, "Physical dig": the simplified dump link would hold
-                                           # the lip off the bank while the hoist is slack
+    physical.initial.com_m: [62.0, -6.0]   # [E] hanging at rest 6 m below the tub, 15 m inside the boom point
+    # [E] the chained rigging (all engineering estimates for a 7620-class bucket, bucket frame, m):
+    physical.body.hoist_hitch_local_m: [0.9, 0.3]      # trunnions 0.5 m behind and 0.3 m above the COM
+    physical.body.drag_hitch_local_m: [-1.9, -0.6]     # drag hitches low on the cheek plates
+    physical.drag_chain: {length_m: 4.0, EA_N: 2.0e+8, damping_time_s: 0.005, mass_kg: 1000.0}   # junction hardware
+    physical.hoist_chain: {length_m: 4.5, EA_N: 2.0e+8, damping_time_s: 0.005, mass_kg: 1500.0}  # spreader + dump block
+    physical.dump_rope: {EA_N: 2.0e+8, damping_time_s: 0.005, length_m: 13.8, lip_local_m: [-1.5, 0.6]}
+                                                       # junction -> block -> arch: lip up ~4 deg hanging at the start
 bucket:
   angle_offset_deg: 0.0
 bed:
-  disc_radius_m: 0.04
+  disc_radius_m: 0.06               # the cut reaches ~1.5 m, ~13 diameters (docs/RESOLUTION.md: 10-15 for ~10 %)
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0
-  length_m: 26.0                   # 5.6 m behind the tip, ~14 m of drag and room for the heap ahead of the bucket
+  length_m: 36.0                   # ~12 m of drag ahead of the tip, and out under the boom point behind it
   depth_m: 2.5
-  behind_teeth_m: 5.6
+  behind_teeth_m: 20.0             # the dump happens ~17 m out from where the dig starts
   surface_gap_m: 0.06
   headroom_m: 9.0                  # room to hoist the loaded bucket clear and tip it
 dem:
@@ -57,18 +68,18 @@ schedule:
       ramp_s: 0.3
       drag_command: 0.9
       hoist_command: -0.7
-    - name: hoist                  # break-out: the hoist hauls in, the drag eases to hold the attitude
+    - name: hoist                  # break-out: the hoist takes up its slack and hauls in, the drag eases
       start_fill_factor: 0.5
       ramp_s: 0.5
-      hoist_command: 0.9
-      drag_command: 0.25
-    - name: carry                  # hold the loaded bucket in the air (where a real machine swings it)
-      start_after_s: 2.5
+      hoist_command: 1.0
+      drag_command: 0.1
+    - name: carry                  # lift the loaded bucket clear, the drag holding it in and its lip up on the dump rope
+      start_bucket_y_above_m: -4.0
       ramp_s: 0.5
-      hoist_command: 0.3
-      drag_command: 0.12
-    - name: dump                   # the drag pays out: the bucket tips on its hoist chains, the payload leaves
-      start_after_s: 2.0
-      ramp_s: 0.5
-      hoist_command: 0.3
-      drag_command: -0.4
+      hoist_command: 0.6
+      drag_command: 0.15
+    - name: dump                   # the drag pays out: the bucket swings out, the drag's pull falls, the dump rope
+      start_after_s: 2.5           # slackens and the bucket tips on its trunnions
+      ramp_s: 0.3
+      hoist_command: 0.4
+      drag_command: -1.0

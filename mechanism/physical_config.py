@@ -33,8 +33,20 @@ class DumpRopeCfg(_Frozen):
     EA_N: float = Field(gt=0)
     damping_time_s: float = Field(default=0.0, ge=0)
     length_m: float = Field(gt=0)                # unstretched length, hoist-side point to lip
-    hoist_offset_m: float = Field(gt=0)          # hoist-side point: this far above the hoist hitch
+    hoist_offset_m: float | None = Field(default=None, gt=0)   # without hoist chains: the block rides the
+                                                               # hoist line this far above the hoist hitch
     lip_local_m: Vec2                            # bucket frame
+
+
+class ChainCfg(_Frozen):
+    """Chains from a rope's end (a rigging node: the drag chains' junction J, the hoist chains'
+    spreader S) to their hitch on the bucket: a tension-only elastic link; the node's mass (the
+    hardware there and the share of the chains) is lumped at the node.  With a dump rope, the dump
+    rope starts at J and runs over a block at S."""
+    length_m: float = Field(gt=0)                # unstretched, node to hitch
+    EA_N: float = Field(gt=0)
+    damping_time_s: float = Field(default=0.0, ge=0)
+    mass_kg: float = Field(gt=0)                 # lumped at the node
 
 
 class PhysicalInitialCfg(_Frozen):
@@ -47,7 +59,9 @@ class PhysicalCfg(_Frozen):
     body: BodyCfg
     hoist_rope: RopeCfg
     drag_rope: RopeCfg
-    dump_rope: DumpRopeCfg | None = None
+    dump_rope: DumpRopeCfg | None = None      # with drag_chain: from J over the block to the lip (length_m in all)
+    drag_chain: ChainCfg | None = None         # the drag rope ends at its junction J
+    hoist_chain: ChainCfg | None = None        # the hoist rope ends at the spreader S, which carries the dump block
     hoist_winch: WinchCfg
     drag_winch: WinchCfg
     initial: PhysicalInitialCfg
@@ -81,6 +95,19 @@ def _stable_bound(cfg: PhysicalCfg):
         lever = 2.0 * math.sqrt(r2(b.hoist_hitch_local_m)) + math.sqrt(r2(d.lip_local_m))
         w2 += d.EA_N / d.length_m * (9.0 / m + lever * lever / I)
         etas.append(d.damping_time_s)
+    for ch, rope, hitch in ((cfg.drag_chain, cfg.drag_rope, b.drag_hitch_local_m),
+                            (cfg.hoist_chain, cfg.hoist_rope, b.hoist_hitch_local_m)):
+        if ch is None:
+            continue
+        # a node (mass m_n) adds 1/m_n to its rope's and the dump rope's lambda (bounded above by
+        # keeping the body's terms too), and the chains are a link node-hitch:
+        # lambda = 1/m_n + 1/m + |r_hitch|^2 / I
+        mn = 1.0 / ch.mass_kg
+        w2 += rope.EA_N / rope.min_free_length_m * mn
+        if d is not None:
+            w2 += d.EA_N / d.length_m * mn
+        w2 += ch.EA_N / ch.length_m * (mn + 1.0 / m + r2(hitch) / I)
+        etas.append(ch.damping_time_s)
     omega = math.sqrt(w2)
     zeta = 0.5 * omega * max(etas)
     return cfg.stability_fraction * symplectic_euler_limit(omega, zeta) / omega, omega
@@ -126,10 +153,13 @@ def validate_physical(d: dict) -> tuple[FrontEndModel, PhysicalCfg, float, float
         if rc.min_free_length_m <= rc.lead_length_m:
             raise ConfigError(f"physical.{key}.min_free_length_m: must exceed "
                               f"physical.{key}.lead_length_m = {rc.lead_length_m:g} m (a span of rope)")
+    if cfg.dump_rope is not None and cfg.hoist_chain is None and cfg.dump_rope.hoist_offset_m is None:
+        raise ConfigError("physical.dump_rope.hoist_offset_m: required without physical.hoist_chain "
+                          "(where the dump block rides the hoist line)")
     dt_max, omega = _stable_bound(cfg)
     if cfg.dt_s > dt_max:
         raise ConfigError(f"physical.dt_s: {cfg.dt_s:g} s is above the stable bound {dt_max:.4g} s "
                           f"(rope axial frequency {omega:.4g} rad/s from physical.hoist_rope.EA_N, "
-                          "physical.drag_rope.EA_N and min_free_length_m; fraction "
+                          "physical.drag_rope.EA_N and min_free_length_m, physical.dump_rope, physical.*_chain; fraction "
                           f"physical.stability_fraction = {cfg.stability_fraction:g})")
     return front, cfg, dt_max, omega

@@ -307,3 +307,40 @@ def test_on_the_dem_bed_a_weak_drag_drive_stalls_and_the_shipped_one_never_does(
     # while stalled the rope pulls what the drive does (a snatch when the bucket lands can exceed it
     # briefly: drum inertia and rope stretch)
     assert np.median(ts["drag_tension_N"][at]) == pytest.approx(6.0e4, rel=0.05)
+
+
+# ------------------------------------------------------------------ the cycle's chained rigging
+def test_the_cycle_config_hangs_its_chained_rigging_and_draws_every_span():
+    """configs/marion7620_cycle.yaml builds the chained rigging (spreader and junction nodes, the dump
+    rope over the spreader's block) through the coupled config's overrides; the front end hangs it
+    lip up with every link taut; the drawing spans join where the links meet, and paying the drag out
+    slackens the drag side first; the state (nodes included) round-trips through the checkpoint dict."""
+    cfg, model = _model(CONFIGS / "marion7620_cycle.yaml")
+    assert model.cfg.drag_chain is not None and model.cfg.hoist_chain is not None
+    fe = PhysicalFrontEnd(model)
+    r = fe.row(mech.ZERO_WRENCH)
+    assert -math.degrees(r["bucket_pitch_rad"]) > 2.0                     # hung lip up
+    for col in ("hoist_tension_N", "drag_tension_N", "dump_tension_N", "drag_chain_tension_N",
+                "hoist_chain_tension_N"):
+        assert r[col] > 1e4, col
+    lines = {i: ln for i, ln in enumerate(fe.rope_lines())}
+    pts = model.rope_points(fe.state)
+    assert set(pts) == {"hoist", "drag", "hoist_chain", "drag_chain", "dump", "dump_lead"}
+    S = np.array([fe.state.spreader_x_m, fe.state.spreader_y_m])
+    J = np.array([fe.state.junction_x_m, fe.state.junction_y_m])
+    assert np.allclose(pts["hoist"][1], S) and np.allclose(pts["hoist_chain"][0], S)
+    assert np.allclose(pts["drag"][1], J) and np.allclose(pts["dump_lead"][0], J)
+    assert np.allclose(pts["dump_lead"][1], pts["dump"][0])                # over the block at S
+    assert len(lines) == 6 and not any(ln[2] for ln in lines.values())     # nothing slack at the hang
+    d = fe.state_dict()
+    fe2 = PhysicalFrontEnd(model)
+    fe2.load_state_dict(d)
+    assert fe2.state == fe.state
+    fe.ramp = Ramp(fe.t_s, 0.1, fe.commands, (fe.commands[0], -1.0))
+    seen = set()
+    for _ in range(12000):                                                  # 1.2 s of drag paying out
+        fe.step(mech.ZERO_WRENCH, 1e-4)
+        if fe.state.n_steps % 100 == 0:
+            row = fe.row(mech.ZERO_WRENCH)
+            seen |= {k for k in ("drag_slack", "drag_chain_slack") if row[k]}
+    assert "drag_slack" in seen

@@ -520,3 +520,188 @@ def test_step_cost_is_reported():
     us = (time.process_time() - t0) / n * 1e6
     print(f"\nphysical front-end step: {us:.1f} us CPU per call (warm, with the dump rope)")
     assert us < 500.0
+
+
+# ------------------------------------------------------------------ rigging with chains and a dump rope
+# A trunnion-hitched bucket (hoist chains from the spreader S to trunnions behind the centre of mass,
+# drag chains from the junction J to hitches low on the cheeks) whose dump rope runs from J over a
+# block at S to the arch: the rigging of configs/marion7620_cycle.yaml, stated here.
+RIGGING = dict(
+    body={"hoist_hitch_local_m": [0.9, 0.3], "drag_hitch_local_m": [-1.9, -0.6]},
+    drag_chain={"length_m": 4.0, "EA_N": 2.0e8, "damping_time_s": 0.005, "mass_kg": 1000.0},
+    hoist_chain={"length_m": 4.5, "EA_N": 2.0e8, "damping_time_s": 0.005, "mass_kg": 1500.0},
+    dump_rope={"EA_N": 2.0e8, "damping_time_s": 0.005, "length_m": 13.94, "lip_local_m": [-1.5, 0.6]},
+    initial={"com_m": [55.0, -6.0]})
+
+
+def rigging_links(cfg, st):
+    """Every link of the chained rigging as (name, length function of the named points, unstretched
+    length, EA) and the points (world, m) from the config mapping and the state alone."""
+    p = cfg["physical"]
+    b = p["body"]
+    com = np.array([st.com_x_m, st.com_y_m])
+    cl = np.array(b["com_local_m"])
+    pts = {"H": com + _rot(st.pitch_rad, np.array(b["hoist_hitch_local_m"]) - cl),
+           "D": com + _rot(st.pitch_rad, np.array(b["drag_hitch_local_m"]) - cl),
+           "L": com + _rot(st.pitch_rad, np.array(p["dump_rope"]["lip_local_m"]) - cl),
+           "J": np.array([st.junction_x_m, st.junction_y_m]),
+           "S": np.array([st.spreader_x_m, st.spreader_y_m])}
+    fair = np.array(cfg["geometry"]["fairlead_m"])
+    dc, hc, dp = p["drag_chain"], p["hoist_chain"], p["dump_rope"]
+    links = [
+        ("hoist", lambda P: _hoist_geometric_length(cfg, P["S"])[0], st.hoist_free_m, p["hoist_rope"]["EA_N"]),
+        ("drag", lambda P: p["drag_rope"]["lead_length_m"] + np.linalg.norm(P["J"] - fair), st.drag_free_m,
+         p["drag_rope"]["EA_N"]),
+        ("drag_chain", lambda P: np.linalg.norm(P["J"] - P["D"]), dc["length_m"], dc["EA_N"]),
+        ("hoist_chain", lambda P: np.linalg.norm(P["S"] - P["H"]), hc["length_m"], hc["EA_N"]),
+        ("dump", lambda P: np.linalg.norm(P["S"] - P["L"]) + np.linalg.norm(P["S"] - P["J"]), dp["length_m"],
+         dp["EA_N"]),
+    ]
+    return links, pts, com
+
+
+def rigging_static_loads(cfg, st, wrench):
+    """At rest: the resultant on the body (force N, moment about the COM N m) and on each node (N),
+    each link pulling its points along minus the gradient of its length (central differences)."""
+    links, pts, com = rigging_links(cfg, st)
+    g = 9.81
+    f = {k: np.zeros(2) for k in pts}
+    T = {}
+    h = 1e-6
+    for name, length, L0, EA in links:
+        s = length(pts) - L0
+        T[name] = EA / L0 * s if s > 0 else 0.0
+        for k in pts:
+            for j in range(2):
+                e = np.zeros(2)
+                e[j] = h
+                Pp, Pm = dict(pts), dict(pts)
+                Pp[k], Pm[k] = pts[k] + e, pts[k] - e
+                f[k][j] -= T[name] * (length(Pp) - length(Pm)) / (2 * h)
+    p = cfg["physical"]
+    F = f["H"] + f["D"] + f["L"] + np.array([wrench.fx_N, wrench.fy_N - p["body"]["mass_kg"] * g])
+    q = np.array(wrench.about_m) - com
+    M = wrench.moment_Nm + q[0] * wrench.fy_N - q[1] * wrench.fx_N
+    for k in "HDL":
+        r = pts[k] - com
+        M += r[0] * f[k][1] - r[1] * f[k][0]
+    FJ = f["J"] - np.array([0.0, p["drag_chain"]["mass_kg"] * g])
+    FS = f["S"] - np.array([0.0, p["hoist_chain"]["mass_kg"] * g])
+    return F, M, FJ, FS, T
+
+
+@pytest.mark.parametrize("wrench", [mech.ZERO_WRENCH, mech.Wrench(2.0e4, -3.0e4, 1.0e4, about_m=(54.0, -7.0))])
+def test_chained_rigging_hangs_in_equilibrium_body_and_nodes(wrench):
+    """The body's three equations and each node's two, from the independent link geometry, to 1e-6
+    of the weight; the row's tensions are the same; every link is taut and it stays put."""
+    cfg = variant(**RIGGING)
+    m = phys.physical_model_from_dict(cfg)
+    st = m.hanging_state(wrench=wrench)
+    F, M, FJ, FS, T = rigging_static_loads(cfg, st, wrench)
+    W = cfg["physical"]["body"]["mass_kg"] * 9.81
+    R = cfg["physical"]["body"]["bounding_radius_m"]
+    assert max(abs(F[0]), abs(F[1]), abs(M) / R, *np.abs(FJ), *np.abs(FS)) / W < 1e-6, (F, M, FJ, FS)
+    row = m.row(st, wrench)
+    for name, col in (("hoist", "hoist_tension_N"), ("drag", "drag_tension_N"), ("dump", "dump_tension_N"),
+                      ("drag_chain", "drag_chain_tension_N"), ("hoist_chain", "hoist_chain_tension_N")):
+        assert T[name] > 0.02 * W and row[col] == pytest.approx(T[name], rel=1e-6), name
+    u = m.holding_commands(st)
+    s = st
+    for _ in range(5000):                           # 0.5 s held by the drives
+        s, _ = m.step(s, wrench, 1e-4, u)
+    assert math.hypot(s.com_x_m - st.com_x_m, s.com_y_m - st.com_y_m) < 1e-6
+    assert abs(s.pitch_rad - st.pitch_rad) < 1e-6
+
+
+def _carry_angle_deg(st):
+    return -math.degrees(st.pitch_rad)          # lip up > 0 (the bucket floor runs -x from the heel)
+
+
+def test_dump_rope_holds_the_lip_up_while_the_drag_pulls_and_lets_the_bucket_tip_when_it_pays_out():
+    """Carried lip up, the dump rope holding the overturning moment of the weight about the
+    trunnions, here and hung further out; the drag pays out: the dump rope's tension falls and the
+    bucket tips lip down on its trunnions, far past horizontal; the drag hauls in again and the lip
+    comes back up.  Nothing in the model holds the pitch."""
+    m = model_of(**RIGGING)
+    near = m.hanging_state()                            # (55, -6), 22 m inside the boom point
+    st = m.hanging_state((65.0, -4.0))                  # 12 m inside it: less drag to hold it there
+    assert _carry_angle_deg(near) > 5.0 and m.row(near)["dump_tension_N"] > 0.05 * m.cfg.body.mass_kg * 9.81
+    carry0, Tp0 = _carry_angle_deg(st), m.row(st)["dump_tension_N"]
+    uh, ud = m.holding_commands(st)
+    dt, tip, Tp_min = 1e-4, carry0, Tp0
+    for _ in range(int(2.0 / dt)):
+        st, _ = m.step(st, mech.ZERO_WRENCH, dt, (uh, -1.0))
+        tip = min(tip, _carry_angle_deg(st))
+        if st.n_steps % 50 == 0:
+            Tp_min = min(Tp_min, m.row(st)["dump_tension_N"])
+    assert tip < -30.0 and tip < carry0 - 30.0          # lip down: the payload would leave
+    assert Tp_min < 0.5 * Tp0
+    for _ in range(int(3.0 / dt)):
+        st, _ = m.step(st, mech.ZERO_WRENCH, dt, (uh, 0.5))
+    assert _carry_angle_deg(st) > tip + 15.0
+
+
+def test_energy_ledger_closes_with_chains_nodes_and_the_dump_rope():
+    """Motor work = change of body and node kinetic and potential energy + strain energy of every
+    link + damping - work of the load, the stored energies computed here from the state alone."""
+    cfg = variant(**RIGGING)
+    m = phys.physical_model_from_dict(cfg)
+    s0 = m.hanging_state()
+    uh, ud = m.holding_commands(s0)
+    wrench = mech.Wrench(4.0e4, 1.0e4, -3.0e4, about_m=(54.0, -7.0))
+    p = cfg["physical"]
+
+    def stored(st):
+        links, pts, _ = rigging_links(cfg, st)
+        el = 0.0
+        for _, length, L0, EA in links:
+            s = length(pts) - L0
+            el += 0.5 * EA * s * s / L0 if s > 0 else 0.0
+        b, dc, hc = p["body"], p["drag_chain"], p["hoist_chain"]
+        ke = (0.5 * b["mass_kg"] * (st.com_vx_m_s ** 2 + st.com_vy_m_s ** 2) + 0.5 * b["inertia_kg_m2"] * st.omega_rad_s ** 2
+              + 0.5 * dc["mass_kg"] * (st.junction_vx_m_s ** 2 + st.junction_vy_m_s ** 2)
+              + 0.5 * hc["mass_kg"] * (st.spreader_vx_m_s ** 2 + st.spreader_vy_m_s ** 2))
+        pe = 9.81 * (b["mass_kg"] * st.com_y_m + dc["mass_kg"] * st.junction_y_m + hc["mass_kg"] * st.spreader_y_m)
+        drum = 0.5 * (p["hoist_winch"]["equivalent_mass_kg"] * st.hoist_speed_m_s ** 2
+                      + p["drag_winch"]["equivalent_mass_kg"] * st.drag_speed_m_s ** 2)
+        return ke + pe + el + drum
+
+    s, slack = s0, set()
+    for i in range(30000):                   # 3 s at 1e-4 s: drag pays out, hoist hauls, drag again
+        t = s.t_s
+        u = (uh, -1.0) if t < 1.2 else ((0.8, ud) if t < 2.0 else (uh, 0.6))
+        s, _ = m.step(s, wrench, 1e-4, u)
+        if i % 50 == 0:
+            r = m.row(s, wrench, u)
+            slack |= {k for k in ("drag_slack", "dump_slack", "drag_chain_slack", "hoist_chain_slack") if r[k]}
+    assert slack >= {"drag_slack", "drag_chain_slack"}
+    motor = s.hoist_motor_work_J + s.drag_motor_work_J
+    accounted = stored(s) - stored(s0) + s.damping_J - s.external_work_J - s.reeling_J
+    scale = abs(s.hoist_motor_work_J) + abs(s.drag_motor_work_J)
+    err = abs(motor - accounted) / scale
+    print(f"\nchained rigging ledger: motor {motor:.6e} J, accounted {accounted:.6e} J, error {err:.2e}")
+    assert s.damping_J > 0.0 and err < 1e-3
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"dump_rope": {"hoist_offset_m": None}, "hoist_chain": None}, "physical.dump_rope.hoist_offset_m"),
+    ({"hoist_chain": {"mass_kg": 5.0}}, "physical.dt_s"),                  # a light node: the bound falls
+    ({"drag_chain": {"length_m": -1.0}}, "physical.drag_chain.length_m"),
+    ({"hoist_chain": {"EA_N": 0.0}}, "physical.hoist_chain.EA_N"),
+    ({"drag_chain": {"mass": 5.0}}, "physical.drag_chain.mass"),            # unknown key
+])
+def test_bad_chained_rigging_names_the_key(change, key):
+    rig = {k: (dict(v) if isinstance(v, dict) else v) for k, v in RIGGING.items()}
+    for k, v in change.items():
+        if v is None:
+            rig[k] = None
+        else:
+            rig[k] = {**rig[k], **v}
+    d = variant(**{k: v for k, v in rig.items() if v is not None})
+    for k, v in rig.items():
+        if v is None:
+            d["physical"].pop(k, None)
+    if change.get("dump_rope", {}).get("hoist_offset_m", 1) is None:
+        d["physical"]["dump_rope"].pop("hoist_offset_m")
+    with pytest.raises(mech.ConfigError, match=key.replace(".", r"\.")):
+        phys.physical_model_from_dict(d)

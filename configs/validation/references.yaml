@@ -290,6 +290,12 @@ physical.fill_at_3_bucket_lengths:
   value: 0.8
   unit: "-"
   why_tolerance: "a full bucket is fill factor ~0.9-1.0 (the Marion 8050 record: 0.95 bank m^3 per rated m^3); 0.8 allows for the 2-D section"
+physical.dumped_fraction:
+  source: "Dragline operation: paying out the drag slackens the dump rope, the bucket tips on its trunnions and empties (REFERENCES.md: the Gregory Marion 8050 record averages 0.95 bank m^3 delivered per rated m^3, i.e. what is dug is dumped); compared as the share of the carried payload gone by the end of the dump phase, at least 0.8; not tuned to"
+  compare: lower_bound
+  value: 0.8
+  unit: "-"
+  why_tolerance: "a real dump leaves some carry-back (sticky material, a few per cent); 0.8 allows for the 2-D section and a dump phase cut short by the run's end"
 convergence.ensemble_change:
   source: "Self-convergence over replicate ensembles (Roache 1998): |mean_fine - mean_coarse| / |mean_fine| of the bench cut's mean cutting resistance at the two finest radii of `python -m coupling.converge configs/converge.yaml`"
   compare: upper_bound

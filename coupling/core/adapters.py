@@ -141,10 +141,11 @@ class PhysicalFrontEnd:
         return r
 
     def rope_lines(self) -> list[tuple]:
-        """(p0, p1, slack) of the hoist and drag spans and the dump rope (world, m)."""
+        """(p0, p1, slack) of the hoist and drag spans, the drag chains and the dump rope (world, m)."""
         pts = self.model.rope_points(self.state)
         r = self.model.row(self.state, Wrench(), self.commands)
-        return [(*pts[name], bool(r[f"{name}_slack"])) for name in pts]
+        rope = {"dump_lead": "dump"}                    # both spans of the dump rope share its tension
+        return [(*pts[name], bool(r[f"{rope.get(name, name)}_slack"])) for name in pts]
 
     def state_dict(self) -> dict:
         r = self.ramp

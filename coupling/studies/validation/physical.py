@@ -18,7 +18,8 @@ drives, its pitch free, coupled to the DEM.
   relative residual of sum F and sum M.
 - Against real machines (full runs only; the figures are not tuned to): ``physical.carry_angle``
   (the floor against the horizontal, lip up, while carrying) and ``physical.fill_at_3_bucket_lengths``
-  from ``configs/marion7620_cycle.yaml``; ``physical.drag_pull_per_stall_pull``, the peak drag
+  from ``configs/marion7620_cycle.yaml``, and ``physical.dumped_fraction``, the share of the payload
+  its dump phase empties (a dump empties the bucket); ``physical.drag_pull_per_stall_pull``, the peak drag
   tension per the drag drive's stall pull, from the bench.
 """
 from __future__ import annotations
@@ -93,6 +94,7 @@ def independent_hanging_residual(model, com_m=None) -> dict:
     ("physical.drag_pull_per_stall_pull", "Peak drag tension per drag stall pull (bench)"),
     ("physical.carry_angle", "Carry angle (floor to horizontal, lip up) of the cycle"),
     ("physical.fill_at_3_bucket_lengths", "Fill factor after 3 bucket lengths of drag (cycle)"),
+    ("physical.dumped_fraction", "Share of the payload the dump phase empties (cycle, chained rigging)"),
 ])
 def physical(ctx: Context) -> dict[str, Measured]:
     from coupling.core.config import load_config, mechanism_dict
@@ -136,9 +138,10 @@ def physical(ctx: Context) -> dict[str, Measured]:
     for m in out.values():
         m.figures.append(path)
     if ctx.quick:
-        why = "quick mode: the 14 s cycle (configs/marion7620_cycle.yaml) runs in the full report only"
+        why = "quick mode: the 27 s cycle (configs/marion7620_cycle.yaml) runs in the full report only"
         out["physical.carry_angle"] = Measured(None, dict(run), note=why)
         out["physical.fill_at_3_bucket_lengths"] = Measured(None, dict(run), note=why)
+        out["physical.dumped_fraction"] = Measured(None, dict(run), note=why)
         return out
     cyc = _run(ctx, "marion7620_cycle.yaml")
     cs = read_json(cyc / "summary.json")
@@ -151,4 +154,7 @@ def physical(ctx: Context) -> dict[str, Measured]:
              fill_factor_at_2=cs.get("fill_factor_at_2_bucket_lengths"),
              bucket_lengths_dragged=cs.get("bucket_lengths_dragged")),
         note="" if cs.get("fill_factor_at_3_bucket_lengths") is not None else "the cycle dragged under 3 bucket lengths")
+    out["physical.dumped_fraction"] = Measured(
+        cs.get("dumped_fraction"), dict(crun_, final_payload_kg=cs.get("final_payload_kg")),
+        note="" if cs.get("dumped_fraction") is not None else "the cycle never dumped")
     return out
