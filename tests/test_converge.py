@@ -173,4 +173,7 @@ def test_the_validation_cases_read_the_ladder(tmp_path, taichi_runtime):
     assert cases["convergence.ensemble_change"]["measured"] == pytest.approx(abs(f(0.01) - f(0.02)) / f(0.01))
     assert cases["convergence.ensemble_change"]["status"] == "fail"          # 0.31 > 0.10
     assert cases["convergence.ensemble_agreement"]["measured"] < 0.05        # 1 % spread: significant
+    text = (rep / "VALIDATION.md").read_text()            # the ladder as a table, every radius with its interval
+    row = next(ln for ln in text.splitlines() if ln.startswith("| `mean_cutting_resistance_N` |"))
+    assert row.count("[") == 3 and row.count("(3)") == 3 and "+42.2 %" in row.split("|")[-3]
     assert "Richardson" in cases["convergence.ensemble_change"]["note"]

@@ -132,7 +132,33 @@ def ensemble_ladder(ctx: Context) -> dict[str, Measured]:
     ax[0, 0].set_xscale("log"); ax[0, 0].invert_xaxis()
     ax[0, 0].set_xlabel("disc radius [m]"); ax[0, 0].set_ylabel("mean cutting resistance [N]")
     fig_path = plotting.save(fig, ctx.fig_dir / "convergence_ensemble.png")
+    table = ensemble_table(res)
     return {
-        "convergence.ensemble_change": Measured(pair.get("relative_change"), dict(run), figures=[fig_path], note=note),
+        "convergence.ensemble_change": Measured(pair.get("relative_change"), dict(run), figures=[fig_path], note=note,
+                                                table=table),
         "convergence.ensemble_agreement": Measured(pair.get("welch_p"), dict(run), figures=[fig_path], note=note),
     }
+
+
+def ensemble_table(res: dict) -> str:
+    """converge.json as a markdown table: every quantity's ensemble mean with its interval and n at
+    each radius, then the finest pair's relative change, Welch p and verdict."""
+    def num(x):
+        return "-" if x is None else f"{x:.4g}"
+
+    radii = res["radii_m"]
+    lvl = int(round(100 * res.get("level", 0.95)))
+    head = ("| quantity | " + " | ".join(f"r = {1e3 * r:g} mm: mean [{lvl} % CI] (n)" for r in radii)
+            + " | finest pair: change, Welch p | verdict |")
+    rows = [head, "|" + "---|" * (len(radii) + 3)]
+    for name, q in res["quantities"].items():
+        per = {p["disc_radius_m"]: p for p in q["per_radius"]}
+        cells = []
+        for r in radii:
+            p = per.get(r, {})
+            cells.append(f"{num(p.get('mean'))} [{num(p.get('ci95_lo'))}, {num(p.get('ci95_hi'))}] ({p.get('n', 0)})")
+        fp = q.get("finest_pair", {})
+        ch = fp.get("relative_change")
+        pair = f"{'-' if ch is None else f'{100 * ch:+.1f} %'}, p = {num(fp.get('welch_p'))}"
+        rows.append(f"| `{name}` | " + " | ".join(cells) + f" | {pair} | {fp.get('verdict', '-')} |")
+    return "\n".join(rows)

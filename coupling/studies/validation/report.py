@@ -127,6 +127,7 @@ class Measured:
     reference_value: float | None = None                  # computed reference (formula), if any
     figures: list[str] = field(default_factory=list)
     note: str = ""
+    table: str = ""          # a markdown table shown under the case (e.g. a ladder's rows with intervals)
 
 
 @dataclass
@@ -149,6 +150,7 @@ class CaseResult:
     note: str = ""
     message: str = ""
     elapsed_s: float = 0.0
+    table: str = ""
 
     @property
     def failed(self) -> bool:
@@ -169,7 +171,7 @@ def evaluate(case_id: str, title: str, family: str, m: Measured,
     """Compare a measurement with its reference and give the case its status."""
     r = CaseResult(id=case_id, title=title, family=family, status=FAIL, run=dict(m.run),
                    measured=None if m.value is None else float(m.value), figures=list(m.figures),
-                   note=m.note)
+                   note=m.note, table=m.table)
     if ref is None:
         r.status = MISSING
         r.message = f"no entry {case_id!r} in the references file: no source, no tolerance"
@@ -338,6 +340,9 @@ def markdown(results: list[CaseResult], header: dict, figure_base: Path, report_
             L.append(f"- Message: `{_cell(r.message)}`")
         if r.note:
             L.append(f"- Note: {r.note}")
+        if r.table:
+            L.append("")
+            L.append(r.table)
         new, again = [], []
         for fpath in r.figures:                  # each figure is drawn once, then linked
             rel = os.path.relpath(Path(fpath), report_dir)
