@@ -23,8 +23,10 @@ mechanism:
     physical.body.drag_hitch_local_m: [-1.9, -0.6]     # drag hitches low on the cheek plates
     physical.drag_chain: {length_m: 4.0, EA_N: 2.0e+8, damping_time_s: 0.005, mass_kg: 1000.0}   # junction hardware
     physical.hoist_chain: {length_m: 4.5, EA_N: 2.0e+8, damping_time_s: 0.005, mass_kg: 1500.0}  # spreader + dump block
-    physical.dump_rope: {EA_N: 2.0e+8, damping_time_s: 0.005, length_m: 13.8, lip_local_m: [-1.5, 0.6]}
-                                                       # junction -> block -> arch: lip up ~4 deg hanging at the start
+    physical.dump_rope: {EA_N: 2.0e+8, damping_time_s: 0.005, length_m: 13.4, lip_local_m: [-1.5, 0.6]}
+                                                       # junction -> block -> arch. A rigger sets the dump rope's length
+                                                       # for the carry attitude: 13.8 m carried at 13.6 deg, 13.4 m at
+                                                       # 17.7 deg (15-25 is practice), so the carry angle is set here
 bucket:
   angle_offset_deg: 0.0
 bed:

@@ -525,7 +525,8 @@ def test_step_cost_is_reported():
 # ------------------------------------------------------------------ rigging with chains and a dump rope
 # A trunnion-hitched bucket (hoist chains from the spreader S to trunnions behind the centre of mass,
 # drag chains from the junction J to hitches low on the cheeks) whose dump rope runs from J over a
-# block at S to the arch: the rigging of configs/marion7620_cycle.yaml, stated here.
+# block at S to the arch: the rigging of configs/marion7620_cycle.yaml with a longer dump rope (13.94 m
+# here, 13.4 m there), stated here.
 RIGGING = dict(
     body={"hoist_hitch_local_m": [0.9, 0.3], "drag_hitch_local_m": [-1.9, -0.6]},
     drag_chain={"length_m": 4.0, "EA_N": 2.0e8, "damping_time_s": 0.005, "mass_kg": 1000.0},

@@ -279,7 +279,7 @@ physical.drag_pull_per_stall_pull:
   unit: "-"
   why_tolerance: "10 % for dynamic snatch over the current limit"
 physical.carry_angle:
-  source: "REFERENCES.md, dragline operation: an acceptable carry angle (bucket floor to horizontal, lip up) is about 15-25 deg (rigging practice); not tuned to"
+  source: "REFERENCES.md, dragline operation: an acceptable carry angle (bucket floor to horizontal, lip up) is about 15-25 deg (rigging practice). Consistency check for the cycle's chained rigging: its dump rope length was set for this band (13.8 m carried at 13.6 deg, so 13.4 m is shipped), as a rigger sets it; it checks that the rigging carries as set, not a prediction"
   compare: range
   range: [15.0, 25.0]
   unit: deg
