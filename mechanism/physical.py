@@ -145,6 +145,20 @@ def hoist_span(bx, by, r3, theta_lead, hx, hy):
     return l + r3 * arc, ex, ey, th4
 
 
+def chain_link(chain, nx, ny, nvx, nvy, hx, hy, hvx, hvy):
+    """A chain from a rigging node N (position, velocity) to its hitch H on the body, as a
+    tension-only link (`ropes.tension`) of the constants `chain` = (EA (N), eta (s), l0 (m), m_node):
+    (tension (N), stretch (m), unit vector from H toward N, dissipation rate (W))."""
+    EA, eta, l0 = chain[0], chain[1], chain[2]
+    ux, uy = nx - hx, ny - hy
+    lc = math.sqrt(ux * ux + uy * uy)
+    ux, uy = ux / lc, uy / lc
+    st = lc - l0
+    rate = ux * (nvx - hvx) + uy * (nvy - hvy)
+    T = tension(EA, l0, st, rate, eta)
+    return T, st, ux, uy, dissipation_rate(EA, l0, st, rate, T)
+
+
 @dataclass(frozen=True)
 class PhysicalModel:
     """Frozen physical front end: `front` (the geometry, boom and pendant of `mechanism.model`) and
@@ -262,14 +276,9 @@ class PhysicalModel:
             M += rhx * asy - rhy * asx
         else:
             # hoist chains: a tension-only link S-H; it pulls H toward S with T u, S toward H
-            EAc, etac, lc0, mS = hchain
-            ux, uy = sx - hx, sy - hy
-            lc = math.sqrt(ux * ux + uy * uy)
-            ux, uy = ux / lc, uy / lc
-            shc = lc - lc0
-            rate = ux * (svx - vhx) + uy * (svy - vhy)
-            Thc = tension(EAc, lc0, shc, rate, etac)
-            diss += dissipation_rate(EAc, lc0, shc, rate, Thc)
+            Thc, shc, ux, uy, d_ = chain_link(hchain, sx, sy, svx, svy, hx, hy, vhx, vhy)
+            diss += d_
+            mS = hchain[3]
             Fx += Thc * ux
             Fy += Thc * uy
             M += rhx * Thc * uy - rhy * Thc * ux
@@ -282,14 +291,9 @@ class PhysicalModel:
                 M += rdx * ajy - rdy * ajx
         else:
             # drag chains: a tension-only link J-D; it pulls D toward J with T u, J toward D
-            EAc, etac, lc0, mJ = dchain
-            ux, uy = jx - dx, jy - dy
-            lc = math.sqrt(ux * ux + uy * uy)
-            ux, uy = ux / lc, uy / lc
-            sdc = lc - lc0
-            rate = ux * (jvx - vdx) + uy * (jvy - vdy)
-            Tdc = tension(EAc, lc0, sdc, rate, etac)
-            diss += dissipation_rate(EAc, lc0, sdc, rate, Tdc)
+            Tdc, sdc, ux, uy, d_ = chain_link(dchain, jx, jy, jvx, jvy, dx, dy, vdx, vdy)
+            diss += d_
+            mJ = dchain[3]
             Fx += Tdc * ux
             Fy += Tdc * uy
             M += rdx * Tdc * uy - rdy * Tdc * ux
