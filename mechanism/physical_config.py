@@ -99,13 +99,14 @@ def _stable_bound(cfg: PhysicalCfg):
                             (cfg.hoist_chain, cfg.hoist_rope, b.hoist_hitch_local_m)):
         if ch is None:
             continue
-        # a node (mass m_n) adds 1/m_n to its rope's and the dump rope's lambda (bounded above by
-        # keeping the body's terms too), and the chains are a link node-hitch:
-        # lambda = 1/m_n + 1/m + |r_hitch|^2 / I
+        # a node (mass m_n) adds 1/m_n to its rope's lambda and |g_n|^2/m_n to the dump rope's
+        # (bounded above by keeping the body's terms too): the dump rope's gradient at the junction
+        # is a unit vector, at the spreader's block the sum of two (|g|^2 <= 4); the chains are a
+        # link node-hitch: lambda = 1/m_n + 1/m + |r_hitch|^2 / I
         mn = 1.0 / ch.mass_kg
         w2 += rope.EA_N / rope.min_free_length_m * mn
         if d is not None:
-            w2 += d.EA_N / d.length_m * mn
+            w2 += d.EA_N / d.length_m * mn * (4.0 if ch is cfg.hoist_chain else 1.0)
         w2 += ch.EA_N / ch.length_m * (mn + 1.0 / m + r2(hitch) / I)
         etas.append(ch.damping_time_s)
     omega = math.sqrt(w2)
