@@ -1,5 +1,5 @@
 # Convergence with the disc radius, honestly (issues 16 and 18): the shipped bench itself
-# (configs/bench.yaml, the physical dig, 2.5 s) at r = 60 mm, the bench's 30 mm and half of it, 15 mm,
+# (configs/bench.yaml, the physical dig, 2.5 s) at r = 40 mm, the bench's 20 mm and half of it, 10 mm,
 # each radius an ensemble of 3 replicate beds (independent seeds). Nothing else changes with the
 # radius: the material is the bench's as written (k_n, friction, rolling friction, density).
 #   python -m coupling.converge configs/converge.yaml [--out DIR] [--workers 1]
@@ -7,10 +7,11 @@
 # two compared by Welch's test and against rel_tol; a Richardson estimate where the trend is monotone)
 # and converge.png. docs/VALIDATION.md's convergence.ensemble_* cases read converge.json
 # (python -m coupling.validate --cases convergence --converge-json runs/converge/converge.json --update).
-# Cost on 2 cores: ~1 min per replicate at 60 mm, ~2 min at 30 mm, ~12 min at 15 mm (BENCHMARKS.md).
+# Cost on 2 cores: ~0.5 min per replicate at 40 mm, ~2 min at 20 mm, ~20 min at 10 mm (BENCHMARKS.md).
+# The first bench's ladder (r = 60/30/15 mm on its 17 m x 3.2 m bed) is in docs/RESOLUTION.md, section 3.
 # The prescribed cut's ladder (the first version's bench) is configs/converge_prescribed.yaml.
 base_config: bench.yaml   # relative to this file's folder
-radii_m: [0.06, 0.03, 0.015]
+radii_m: [0.04, 0.02, 0.01]
 replicates: 3
 duration_s: 2.5
 set:
