@@ -16,10 +16,10 @@ bed:
 shape:
   kind: disc
 targets:
-  repose_deg: {value: 35.0, tolerance: 10.0, source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): moist common earth 25-45 deg (the handbook has no blasted-overburden entry; taken as moist earth with rock)"}
-  friction_angle_deg: {value: 40.0, tolerance: 5.0, source: "standard range for rockfill and broken rock at low stress, about 35-45 deg (Barton and Kjaernsli 1981, ASCE J. Geotech. Eng. 107(GT7))"}
-  residual_friction_angle_deg: {value: 37.0, tolerance: 4.0, source: "standard range for broken rock at large strain, about 33-41 deg (Barton and Kjaernsli 1981)"}
+  repose_deg: {value: 35.0, tolerance: 2.0, range: [25, 45], source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): moist common earth 25-45 deg (the handbook has no blasted-overburden entry; taken as moist earth with rock)"}
+  friction_angle_deg: {value: 40.0, tolerance: 2.0, range: [35, 45], source: "standard range for rockfill and broken rock at low stress, about 35-45 deg (Barton and Kjaernsli 1981, ASCE J. Geotech. Eng. 107(GT7))"}
+  residual_friction_angle_deg: {value: 37.0, tolerance: 2.0, range: [33, 41], source: "standard range for broken rock at large strain, about 33-41 deg (Barton and Kjaernsli 1981)"}
   cohesion_Pa: {value: 10000.0, tolerance: 10000.0, source: "apparent cohesion of blasted overburden from fines and interlock, 0-20 kPa (standard geotechnical range for earth-rock mixtures, e.g. NAVFAC DM-7.02)"}
-  bulk_density_kg_m3: {value: 2000.0, tolerance: 280.0, source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: decomposed rock, 50 % rock 50 % earth, loose 1720 / bank 2280 (approximate)"}
+  bulk_density_kg_m3: {value: 2000.0, tolerance: 60.0, range: [1720, 2280], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: decomposed rock, 50 % rock 50 % earth, loose 1720 / bank 2280 (approximate)"}
   bulk_stiffness_Pa: {value: 1.35e8, tolerance: 6.6e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand and gravel E_s 50-150 MPa (no rockfill entry)"}
 calibrated: {}

@@ -16,11 +16,11 @@ bed:
 shape:
   kind: disc
 targets:
-  repose_deg: {value: 25.0, tolerance: 5.0, source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): dry sand 20-30 deg"}
-  friction_angle_deg: {value: 34.0, tolerance: 6.0, source: "Das, Principles of Geotechnical Engineering (7th ed., 2010), typical drained friction angles of sands: about 28-40 deg, loose to dense"}
-  residual_friction_angle_deg: {value: 33.0, tolerance: 3.0, source: "Bolton (1986), The strength and dilatancy of sands, Geotechnique 36(1) 65-78: critical-state angle of quartz sand about 33 deg"}
+  repose_deg: {value: 25.0, tolerance: 2.0, range: [20, 30], source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): dry sand 20-30 deg"}
+  friction_angle_deg: {value: 34.0, tolerance: 2.0, range: [28, 40], source: "Das, Principles of Geotechnical Engineering (7th ed., 2010), typical drained friction angles of sands: about 28-40 deg, loose to dense"}
+  residual_friction_angle_deg: {value: 33.0, tolerance: 2.0, range: [30, 36], source: "Bolton (1986), The strength and dilatancy of sands, Geotechnique 36(1) 65-78: critical-state angle of quartz sand about 33 deg"}
   cohesion_Pa: {value: 0.0, tolerance: 1000.0, source: "dry clean sand is cohesionless (c' = 0; e.g. Das 2010)"}
-  bulk_density_kg_m3: {value: 1510.0, tolerance: 90.0, source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
+  bulk_density_kg_m3: {value: 1510.0, tolerance: 45.3, range: [1420, 1600], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
 calibrated: {}
 tests:

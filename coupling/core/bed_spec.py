@@ -49,10 +49,17 @@ class BedSpec:
     arch: str
     precision: str
     gravity_m_s2: float          # g (m/s^2, along -y): the mechanism model's ``gravity_m_s2``
+    cohesion_N: float = 0.0      # constant pull of an overlapping disc pair, whole thickness (N)
+    wall_friction: float | None = None   # disc-wall and disc-bucket friction; None: ``friction``
+    material: str | None = None  # the materials-library file the contact law came from (bed.material)
 
     def key(self) -> str:
-        """sha256 of the canonical JSON of every field (and the generator version)."""
+        """sha256 of the canonical JSON of every field (and the generator version); the fields
+        added for bed.material are left out at their defaults, so older beds keep their keys."""
         d = asdict(self)
+        for k, default in (("cohesion_N", 0.0), ("wall_friction", None), ("material", None)):
+            if d[k] == default:
+                del d[k]
         d["format"] = BED_FORMAT
         if tiled(self):                  # lattice beds keep the keys they had
             d["tiled_format"] = TILED_FORMAT
@@ -71,6 +78,7 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
     mechanism model's, so that the bed settles and the run steps under the same gravity.
     """
     b, d = cfg.bed, cfg.dem
+    law = bed_contact(cfg, thickness_m)
     # wanted settled (median) surface; single discs stand up to ~r_max above the median
     surface = lowest_y_m - b.surface_gap_m - b.disc_radius_m * (1.0 + b.radius_spread)
     fill = b.depth_m / SETTLED_OVER_FILLED           # filled depth that settles to depth_m
@@ -86,15 +94,40 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
               (float(x_max + APRON_M + 0.5), float(surface + b.headroom_m)))
     return BedSpec(x_min_m=float(x_min), x_max_m=float(x_max), floor_y_m=float(floor),
                    fill_height_m=float(fill), wall_height_m=float(fill + 0.5),
-                   radius_m=b.disc_radius_m, radius_spread=b.radius_spread,
-                   density_kg_m3=b.solid_density_kg_m3, jitter=b.jitter, seed=cfg.run.seed,
-                   thickness_m=float(thickness_m), k_n_N_m=d.k_n_N_m,
-                   restitution=d.restitution, friction=d.friction, k_t_ratio=d.k_t_ratio,
-                   rolling_friction=d.rolling_friction, dt_s=d.dt_s, dt_fraction=d.dt_fraction,
+                   radius_m=b.disc_radius_m, radius_spread=law["radius_spread"],
+                   density_kg_m3=law["solid_density_kg_m3"], jitter=b.jitter, seed=cfg.run.seed,
+                   thickness_m=float(thickness_m), k_n_N_m=law["k_n_N_m"],
+                   restitution=law["restitution"], friction=law["friction"], k_t_ratio=law["k_t_ratio"],
+                   rolling_friction=law["rolling_friction"], dt_s=d.dt_s, dt_fraction=d.dt_fraction,
                    domain_m=domain,
                    settle_rms_speed_m_s=b.settle_rms_speed_m_s, settle_min_s=b.settle_min_s,
                    settle_max_s=b.settle_max_s,
-                   arch=cfg.run.arch, precision=cfg.run.precision, gravity_m_s2=float(gravity_m_s2))
+                   arch=cfg.run.arch, precision=cfg.run.precision, gravity_m_s2=float(gravity_m_s2),
+                   cohesion_N=law["cohesion_N"], wall_friction=law["wall_friction"],
+                   material=law["material"])
+
+
+def bed_contact(cfg, thickness_m: float) -> dict:
+    """The coupled bed's contact law and particles, SI, for discs ``thickness_m`` thick (the
+    bucket's inside width): from the materials library when ``bed.material`` names a file
+    (:meth:`coupling.core.material.MaterialSpec.contact_at`, its coarse-graining rule applied at
+    ``bed.disc_radius_m``), else from the config's ``dem`` and ``bed`` keys.  The summary records it."""
+    b, d = cfg.bed, cfg.dem
+    if b.material is None:
+        return dict(material=None, k_n_N_m=d.k_n_N_m, restitution=d.restitution, friction=d.friction,
+                    k_t_ratio=d.k_t_ratio, rolling_friction=d.rolling_friction, cohesion_N=0.0,
+                    wall_friction=None, solid_density_kg_m3=b.solid_density_kg_m3,
+                    radius_spread=b.radius_spread)
+    from coupling.core.material import load_material
+
+    mat = load_material(b.material)
+    c = mat.contact_at(radius_m=b.disc_radius_m, thickness_m=thickness_m)
+    g = mat.coarse_graining
+    return dict(material=mat.name, k_n_N_m=c["k_n"], restitution=c["restitution"], friction=c["friction"],
+                k_t_ratio=c["k_t_ratio"], rolling_friction=c["rolling_friction"], cohesion_N=c["cohesion_N"],
+                wall_friction=mat.contact.wall_friction, solid_density_kg_m3=mat.contact.solid_density_kg_m3,
+                radius_spread=mat.bed.radius_spread, reference_radius_m=g.reference_radius_m,
+                k_n_exponent=g.k_n_exponent, cohesion_exponent=g.cohesion_exponent)
 
 
 def bed_walls(spec: BedSpec) -> list[tuple[tuple[float, float], tuple[float, float]]]:

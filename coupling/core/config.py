@@ -92,6 +92,13 @@ class BucketSection(_Section):
 
 
 class BedSection(_Section):
+    material: Optional[str] = Field(
+        None, min_length=1,
+        description="a materials-library name (configs/materials/NAME.yaml) or a material file (relative "
+                    "to this config): the bed's contact law, solid density and radius spread come from it, "
+                    "scaled to disc_radius_m by its coarse-graining rule; it replaces dem.k_n_N_m, "
+                    "dem.restitution, dem.friction, dem.k_t_ratio, dem.rolling_friction, "
+                    "bed.solid_density_kg_m3 and bed.radius_spread")
     disc_radius_m: float = Field(0.05, ge=0.001, le=0.5, description="mean disc radius")
     radius_spread: float = Field(0.1, ge=0.0, le=0.5, description="radii uniform in r(1 +- spread)")
     solid_density_kg_m3: float = Field(2200.0, ge=500.0, le=8000.0, description="disc material density")
@@ -426,8 +433,42 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[C
         raw.setdefault("run", {})
         if isinstance(raw["run"], dict):
             raw["run"]["name"] = path.stem
+    bed = raw.get("bed")
+    if isinstance(bed, dict) and isinstance(bed.get("material"), str):
+        m = Path(bed["material"])          # a file named by path: relative to this config's folder
+        if (m.suffix in (".yaml", ".yml") or m.parent != Path(".")) and not m.is_absolute():
+            raw["bed"] = dict(bed, material=str((path.resolve().parent / m).resolve()))
     cfg = validate(raw)
+    check_material(cfg)
     return cfg, path.resolve().parent
+
+
+# the config keys a materials-library file replaces (bed.material)
+MATERIAL_KEYS = {"dem": ("k_n_N_m", "restitution", "friction", "k_t_ratio", "rolling_friction"),
+                 "bed": ("solid_density_kg_m3", "radius_spread")}
+
+
+def check_material(cfg: CouplingConfig) -> None:
+    """ConfigError unless ``bed.material`` (when set) is a valid disc material and the config does
+    not also set a key the material sets (which of the two would count would be a guess)."""
+    if cfg.bed.material is None:
+        return
+    from coupling.core.material import load_material
+
+    try:
+        mat = load_material(cfg.bed.material)
+    except ConfigError as exc:
+        raise ConfigError([f"bed.material: {e}" for e in exc.errors]) from None
+    errs = []
+    if mat.shape.kind != "disc":
+        errs.append(f"bed.material: {mat.name!r} is made of {mat.shape.kind}s; the coupled bed is generated "
+                    f"from discs only (allowed: a material with shape.kind: disc)")
+    for sec, keys in MATERIAL_KEYS.items():
+        given = getattr(cfg, sec).model_fields_set
+        errs += [f"{sec}.{k}: also set by bed.material ({mat.name}); remove one of the two" for k in keys
+                 if k in given]
+    if errs:
+        raise ConfigError(errs)
 
 
 def validate(raw: dict) -> CouplingConfig:
@@ -483,6 +524,10 @@ def resolved_dict(cfg: CouplingConfig, config_dir: Path) -> dict:
     """Every value after defaults, with mechanism.config made absolute (re-runnable as is)."""
     d = cfg.model_dump(mode="json")
     d["mechanism"]["config"] = str(mechanism_config_path(cfg, config_dir))
+    if cfg.bed.material is not None:      # the material sets these (summary.json: bed_contact)
+        for sec, keys in MATERIAL_KEYS.items():
+            for k in keys:
+                d[sec].pop(k, None)
     return d
 
 
@@ -499,4 +544,8 @@ def physics_digest(cfg: CouplingConfig) -> str:
     d["run"].pop("name")
     d["run"].pop("replicates")     # how many runs, not what one run computes
     d["bed"].pop("cache_dir")
+    if cfg.bed.material is not None:      # what the named material file holds, not only its name
+        from coupling.core.material import load_material
+
+        d["bed"]["material"] = load_material(cfg.bed.material).model_dump(mode="json")
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]

@@ -15,6 +15,11 @@ Sections:
   the bed's ``radius_m`` (each clump is the template scaled by its size, r (1 +- spread) / radius_m,
   at a random angle, built by ``taichi_dem.Simulation.add_clumps``); members must overlap into one
   connected body.  :func:`require_engine_shape` refuses clumps on an engine without ``add_clumps``.
+- ``coarse_graining``: how the contact parameters follow the mean radius r (issue 18;
+  docs/RESOLUTION.md, section 4): each is stated at ``reference_radius_m`` (default: the file's
+  ``bed.radius_m``) and a bed of radius r uses p(r) = p_ref (r / r_ref)^n.  The 2-D similarity rule
+  is the default, n = 0 for ``k_n_N_m`` and n = 1 for ``cohesion_N``; friction, rolling friction and
+  restitution are dimensionless and do not scale.  :meth:`MaterialSpec.contact_at` applies it.
 - ``targets``: what the calibration should reach, each ``{value, tolerance, source}`` in the units of
   its key name; pass = |measured - value| <= tolerance.
 - ``calibrated``: values measured by ``python -m coupling.calibrate`` (copied in by hand, never
@@ -54,6 +59,28 @@ class ContactSection(_Section):
     rolling_friction: float = Field(0.0, ge=0.0, le=1.0, description="rolling resistance coefficient mu_r")
     cohesion_N: float = Field(0.0, ge=0.0, le=1e9,
                               description="constant pull while two particles overlap (N per m of depth)")
+
+
+class CoarseGrainingSection(_Section):
+    """The coarse-graining rule p(r) = p_ref (r / r_ref)^n of the radius-dependent contact parameters.
+
+    Why these exponents (2-D, discs of thickness t; docs/RESOLUTION.md, section 4): a bed of mean radius
+    r under a stress sigma [Pa] carries F ~ sigma 2 r t per contact over ~1 / r^2 contacts per unit
+    area.  The overlap per radius is then delta / r = F / (k_n r) ~ 2 sigma t / k_n, the same at every r
+    when k_n (N/m for the whole thickness) does not change: n_k = 0 (in 3-D it would be 1).  A bond
+    that resists a pull F_c gives a tensile strength ~ F_c / (2 r t), the same at every r when
+    F_c ~ r: n_c = 1.  The rolling torque cap mu_r R* F_n and stiffness k_t R*^2 (taichi_dem.contact)
+    and the damping set by the restitution scale with r by construction.  Not covered: rate effects
+    (the inertial number I = gamma' d sqrt(rho / p) grows with d), which quasi-static tests avoid.
+    """
+    reference_radius_m: Optional[float] = Field(
+        None, ge=1e-4, le=1.0,
+        description="mean radius at which contact.k_n_N_m and contact.cohesion_N are stated; default "
+                    "bed.radius_m of this file")
+    k_n_exponent: float = Field(0.0, ge=-3.0, le=3.0,
+                                description="n in k_n(r) = k_n (r / r_ref)^n (2-D similarity: 0)")
+    cohesion_exponent: float = Field(1.0, ge=-3.0, le=3.0,
+                                     description="n in cohesion_N(r) = cohesion_N (r / r_ref)^n (2-D similarity: 1)")
 
 
 class BedSection(_Section):
@@ -100,8 +127,19 @@ class ShapeSection(_Section):
 
 
 class _Target(_Section):
-    tolerance: float = Field(ge=0.0, description="pass when |measured - value| <= tolerance (same units)")
+    tolerance: float = Field(ge=0.0, description="pass when |measured - value| <= tolerance (same units); issue "
+                                                 "15 asks 2 deg for angles and 3 % for the bulk density")
+    range: Optional[tuple[float, float]] = Field(
+        None, description="the cited range of real soils [lo, hi] (same units); the value lies in it")
     source: str = Field(min_length=3, description="citation of the target value")
+
+    @model_validator(mode="after")
+    def _in_range(self):
+        if self.range is not None:
+            lo, hi = self.range
+            if not lo <= self.value <= hi:
+                raise ValueError(f"value: {self.value} lies outside its cited range [{lo}, {hi}]")
+        return self
 
     def passes(self, measured: Optional[float]) -> bool:
         return measured is not None and math.isfinite(measured) and abs(measured - self.value) <= self.tolerance
@@ -171,18 +209,45 @@ class MaterialSpec(_Section):
     contact: ContactSection = ContactSection()
     bed: BedSection = BedSection()
     shape: ShapeSection = ShapeSection()
+    coarse_graining: CoarseGrainingSection = CoarseGrainingSection()
     targets: TargetsSection = TargetsSection()
     calibrated: CalibratedSection = CalibratedSection()
     tests: TestsSection = TestsSection()
 
+    @model_validator(mode="before")
+    @classmethod
+    def _pin_reference_radius(cls, raw):
+        # the contact values are stated at one radius; pin it, so that a variant at another bed
+        # radius (with_bed) scales them by the rule instead of moving the reference with it
+        if isinstance(raw, dict):
+            cg = raw.get("coarse_graining")
+            cg = dict(cg) if isinstance(cg, dict) else ({} if cg is None else cg)
+            if isinstance(cg, dict) and cg.get("reference_radius_m") is None:
+                bed = raw.get("bed") if isinstance(raw.get("bed"), dict) else {}
+                cg["reference_radius_m"] = bed.get("radius_m", BedSection.model_fields["radius_m"].default)
+                raw = dict(raw, coarse_graining=cg)
+        return raw
+
+    def contact_at(self, radius_m: Optional[float] = None, thickness_m: float = 1.0) -> dict:
+        """The contact law's parameters (``taichi_dem.LinearSpringDashpot`` keywords) for a bed of mean
+        radius ``radius_m`` (default: this file's ``bed.radius_m``) and discs ``thickness_m`` thick,
+        by the coarse-graining rule (:class:`CoarseGrainingSection`):
+        k_n = t k_n_N_m (r / r_ref)^n_k [N/m], cohesion = t cohesion_N (r / r_ref)^n_c [N]."""
+        c, g = self.contact, self.coarse_graining
+        r = self.bed.radius_m if radius_m is None else float(radius_m)
+        if not (r > 0.0 and thickness_m > 0.0):
+            raise ValueError(f"contact_at: radius_m {r} and thickness_m {thickness_m} must be > 0")
+        s = r / g.reference_radius_m                       # radius ratio r / r_ref [-]
+        return dict(k_n=thickness_m * c.k_n_N_m * s ** g.k_n_exponent, restitution=c.restitution,
+                    friction=c.friction, k_t_ratio=c.k_t_ratio, rolling_friction=c.rolling_friction,
+                    cohesion_N=thickness_m * c.cohesion_N * s ** g.cohesion_exponent)
+
     def law(self, **over):
-        """The particle-particle contact law (``taichi_dem.LinearSpringDashpot``, thickness 1 m);
-        keyword arguments replace its fields (``friction=0.0``)."""
+        """The particle-particle contact law (``taichi_dem.LinearSpringDashpot``, thickness 1 m) at this
+        file's bed radius (:meth:`contact_at`); keyword arguments replace its fields (``friction=0.0``)."""
         import taichi_dem as td
 
-        c = self.contact
-        d = dict(k_n=c.k_n_N_m, restitution=c.restitution, friction=c.friction, k_t_ratio=c.k_t_ratio,
-                 rolling_friction=c.rolling_friction, cohesion_N=c.cohesion_N)
+        d = self.contact_at()
         d.update(over)
         return td.LinearSpringDashpot(**d)
 

@@ -1,0 +1,141 @@
+"""``bed.material: NAME`` (issues 15 and 18): a coupled bed takes its contact law, solid density and
+radius spread from the materials library, scaled to the bed's disc radius and the bucket's width by
+the material's coarse-graining rule; the config may not set them twice; the summary records the law
+the DEM ran, and the DEM's own laws are the ones the material gives."""
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from coupling.core.bed_generation import make_simulation
+from coupling.core.bed_spec import bed_contact, place_bed
+from coupling.core.config import ConfigError, load_config, physics_digest, resolved_dict, validate
+from coupling.core.material import load_material
+from coupling.run import main
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+DEM_CONTACT = ("k_n_N_m", "restitution", "friction", "k_t_ratio", "rolling_friction")
+
+
+def _material_config(tmp_path, material="common_earth", duration_s=0.3, **bed):
+    """configs/smoke_physical.yaml with its contact keys replaced by ``bed.material``."""
+    raw = yaml.safe_load((CONFIGS / "smoke_physical.yaml").read_text())
+    raw["mechanism"]["config"] = str(CONFIGS / raw["mechanism"]["config"])
+    for k in DEM_CONTACT:
+        raw["dem"].pop(k, None)
+    raw["bed"].pop("radius_spread", None)
+    raw["bed"].pop("solid_density_kg_m3", None)
+    raw["bed"].update(material=material, **bed)
+    raw["run"]["duration_s"] = duration_s
+    raw["checkpoint"]["interval_s"] = None
+    raw["output"].update(plots=False, gif=False)
+    p = tmp_path / "material_dig.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    return p
+
+
+def test_the_bed_law_is_the_material_scaled_by_its_rule(tmp_path):
+    cfg, _ = load_config(_material_config(tmp_path))
+    mat = load_material("common_earth")
+    t, r = 3.4, cfg.bed.disc_radius_m                      # thickness (bucket width), disc radius (m)
+    law = bed_contact(cfg, t)
+    s = r / mat.coarse_graining.reference_radius_m
+    # the 2-D rule: k_n per metre of depth does not scale with r, the cohesive pull scales as r
+    assert law["k_n_N_m"] == pytest.approx(t * mat.contact.k_n_N_m)
+    assert law["cohesion_N"] == pytest.approx(t * mat.contact.cohesion_N * s) and s == pytest.approx(8.0)
+    assert law["friction"] == mat.contact.friction and law["wall_friction"] == mat.contact.wall_friction
+    assert law["rolling_friction"] == mat.contact.rolling_friction
+    assert law["solid_density_kg_m3"] == mat.contact.solid_density_kg_m3
+    assert law["radius_spread"] == mat.bed.radius_spread
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, t, 9.81)
+    assert spec.k_n_N_m == law["k_n_N_m"] and spec.cohesion_N == law["cohesion_N"]
+    assert spec.density_kg_m3 == law["solid_density_kg_m3"] and spec.material == "common_earth"
+
+
+def test_the_dem_runs_the_material_laws(tmp_path, taichi_runtime):
+    import taichi_dem as td
+
+    cfg, _ = load_config(_material_config(tmp_path))
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, 3.4, 9.81)
+    sim = make_simulation(td, spec)
+    assert sim.law.cohesion_N == pytest.approx(spec.cohesion_N) and spec.cohesion_N > 0
+    assert sim.law.friction == spec.friction and sim.law.k_n == spec.k_n_N_m
+    # disc-wall and disc-bucket contacts: the material's wall friction and no cohesion
+    assert sim.wall_law.friction == spec.wall_friction != spec.friction
+    assert sim.wall_law.cohesion_N == 0.0
+
+
+def test_a_config_without_material_keeps_its_bed_keys():
+    raw = yaml.safe_load((CONFIGS / "bench.yaml").read_text())
+    cfg = validate(raw)
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, 3.4, 9.81)
+    assert spec.material is None and spec.cohesion_N == 0.0 and spec.wall_friction is None
+    assert spec.k_n_N_m == float(raw["dem"]["k_n_N_m"]) and spec.friction == float(raw["dem"]["friction"])
+    # the fields added for materials stay out of the cache key at their defaults (older beds keep
+    # their keys: the key of the fields there were before), and a cohesion gets a bed of its own
+    import hashlib
+    from dataclasses import asdict, replace
+
+    from coupling.core.bed_spec import BED_FORMAT
+    old = {k: v for k, v in asdict(spec).items() if k not in ("cohesion_N", "wall_friction", "material")}
+    old["format"] = BED_FORMAT
+    assert spec.key() == hashlib.sha256(json.dumps(old, sort_keys=True).encode()).hexdigest()[:20]
+    assert spec.key() != replace(spec, cohesion_N=1.0).key()
+
+
+@pytest.mark.parametrize("key", [f"dem.{k}" for k in DEM_CONTACT] + ["bed.solid_density_kg_m3", "bed.radius_spread"])
+def test_setting_a_material_key_twice_is_refused_naming_it(tmp_path, key):
+    with pytest.raises(ConfigError) as e:
+        value = {"dem.k_n_N_m": 1e6, "bed.solid_density_kg_m3": 2000.0}.get(key, 0.3)   # each valid alone
+        load_config(_material_config(tmp_path), [f"{key}={value}"])
+    assert any(line.startswith(f"{key}: also set by bed.material") for line in e.value.errors)
+
+
+def test_bad_materials_are_refused_with_the_key(tmp_path):
+    with pytest.raises(ConfigError) as e:
+        load_config(_material_config(tmp_path, material="no_such_soil"))
+    assert e.value.errors[0].startswith("bed.material: material file") and "common_earth" in e.value.errors[0]
+    clump = yaml.safe_load((CONFIGS / "materials" / "gravel.yaml").read_text())
+    clump["shape"] = {"kind": "clump", "members": [[-0.4, 0.0, 0.7], [0.4, 0.0, 0.7]]}
+    (tmp_path / "clumpy.yaml").write_text(yaml.safe_dump(clump))
+    with pytest.raises(ConfigError) as e:
+        load_config(_material_config(tmp_path, material="clumpy.yaml"))    # relative to the config
+    assert e.value.errors[0].startswith("bed.material: 'gravel' is made of clumps")
+
+
+def test_the_resolved_config_reruns_and_the_digest_follows_the_file(tmp_path):
+    mine = yaml.safe_load((CONFIGS / "materials" / "dry_sand.yaml").read_text())
+    (tmp_path / "dry_sand.yaml").write_text(yaml.safe_dump(mine))
+    cfg, d = load_config(_material_config(tmp_path, material="dry_sand.yaml"))
+    assert Path(cfg.bed.material) == (tmp_path / "dry_sand.yaml").resolve()
+    res = resolved_dict(cfg, d)
+    assert "friction" not in res["dem"] and "radius_spread" not in res["bed"]
+    again = validate(res)                      # re-runnable as written, no key set twice
+    from coupling.core.config import check_material
+    check_material(again)
+    before = physics_digest(cfg)
+    mine["contact"]["friction"] = mine["contact"]["friction"] + 0.1
+    (tmp_path / "dry_sand.yaml").write_text(yaml.safe_dump(mine))
+    assert physics_digest(cfg) != before       # a changed material file is a changed run
+
+
+def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runtime):
+    # common earth as the library states it, but with the bench's stiffness per metre of depth
+    # (5e7 N/m over the 3.4 m bucket): the library's uncalibrated 1e6 N/m lets 0.16 m discs dropped
+    # from the lattice sink into the floor
+    raw = yaml.safe_load((CONFIGS / "materials" / "common_earth.yaml").read_text())
+    raw["contact"]["k_n_N_m"] = 1.5e7
+    (tmp_path / "stiff_earth.yaml").write_text(yaml.safe_dump(dict(raw, name="stiff_earth")))
+    out = tmp_path / "run"
+    cfg_path = _material_config(tmp_path, material="stiff_earth.yaml", duration_s=0.6)
+    assert main([str(cfg_path), "--out", str(out), "--quiet", "--set", f"bed.cache_dir={tmp_path / 'beds'}"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    mat = load_material(tmp_path / "stiff_earth.yaml")
+    bc = s["bed_contact"]
+    assert bc["material"] == "stiff_earth" and s["status"] == "ok"
+    assert bc["cohesion_N"] == pytest.approx(bc["thickness_m"] * mat.contact.cohesion_N
+                                             * bc["disc_radius_m"] / mat.coarse_graining.reference_radius_m)
+    # the bed settled at the material's density: bulk = area fraction x solid density (0.75-0.91)
+    assert 0.75 < s["bed_bulk_density_kg_m3"] / mat.contact.solid_density_kg_m3 < 0.91
+    assert s["resolved_depth_in_diameters"] == 10.0
