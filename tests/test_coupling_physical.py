@@ -95,6 +95,10 @@ def test_the_pitch_changes_by_itself_and_the_teeth_reach_the_bed(dig):
     depth = max(0.0, s["bed_surface_y_m"] - ts["tip_y_m"].min())
     assert s["max_cut_depth_m"] == pytest.approx(depth) and depth > 0.0
     assert s["cut_depth_in_diameters"] == pytest.approx(depth / (2 * s["disc_radius_m"]))
+    assert s["bucket_length_in_diameters"] == pytest.approx(s["bucket_length_m"] / (2 * s["disc_radius_m"]))
+    # the smoke's cut is a few diameters deep: the summary carries the blade study's band there
+    from coupling.core.resolution_rule import error_band
+    assert s["cut_force_excess_band"] == pytest.approx(list(error_band(s["cut_depth_in_diameters"])))
     d = ts["drag_distance_m"]
     assert d[-1] > 0.0 and np.all(np.diff(d) >= 0.0)
     np.testing.assert_allclose(ts["bucket_lengths_dragged"], d / s["bucket_length_m"], rtol=1e-12)

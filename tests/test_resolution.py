@@ -30,3 +30,43 @@ def test_the_ladder_reports_means_changes_and_the_limit(monkeypatch):
     rich = out["depths"]["0.06"]["richardson"]
     assert rich["order_p"] == pytest.approx(1.0) and rich["extrapolated"] == pytest.approx(100.0)
     assert rows[-1]["departure_from_limit"] == pytest.approx((f(0.002) - 100.0) / 100.0)
+
+
+def test_the_runs_error_band_is_the_blade_studys_measurement():
+    """coupling.core.resolution_rule.BLADE_EXCESS repeats the committed studies' excesses
+    (docs/img/resolution_blade*.json): the first study's departures from its Richardson limits and
+    both studies' departures at 0.06 m from their finest mean; the band narrows as the cut deepens."""
+    import json
+    from pathlib import Path
+
+    from coupling.core.resolution_rule import BLADE_EXCESS, RESOLVED_DEPTH_IN_DIAMETERS, error_band
+
+    img = Path(__file__).resolve().parents[1] / "docs" / "img"
+    first = json.loads((img / "resolution_blade.json").read_text())
+    rule = json.loads((img / "resolution_blade_rule.json").read_text())
+    measured = [(row["depth_in_diameters"], row["departure_from_limit"])
+                for block in first["depths"].values() for row in block["rows"]]
+    rows = first["depths"]["0.06"]["rows"] + rule["depths"]["0.06"]["rows"]
+    finest = min(rows, key=lambda x: x["disc_radius_m"])
+    measured += [(x["depth_in_diameters"], (x["mean"] - finest["mean"]) / finest["mean"]) for x in rows
+                 if x is not finest]
+    flat = lambda pairs: [v for pair in sorted(pairs) for v in pair]     # noqa: E731
+    assert flat(BLADE_EXCESS) == pytest.approx(flat(measured), abs=5e-4)
+    for x, e in measured:                      # each measurement lies in the band at its depth
+        lo, hi = error_band(x)
+        assert lo - 5e-4 <= e <= hi + 5e-4
+    tops = [error_band(x)[1] for x in (2.0, 4.0, 8.0, 16.0, 30.0)]
+    assert all(a >= b for a, b in zip(tops, tops[1:]))
+    assert 0.05 < error_band(RESOLVED_DEPTH_IN_DIAMETERS)[1] < 0.15
+    assert error_band(0.0) is None
+
+
+def test_a_cut_under_the_rule_warns_with_the_key_and_the_measured_band():
+    from coupling.core.resolution_rule import error_band, resolution_warning
+
+    w = resolution_warning(0.3, 5.0)
+    lo, hi = error_band(5.0)
+    assert w.startswith("bed.disc_radius_m: the teeth cut 0.30 m deep, 5.0 disc diameters (< 10)")
+    assert f"{100 * lo:+.0f} to {100 * hi:+.0f} %" in w and lo > 0.1
+    assert resolution_warning(0.5, 12.0) is None and resolution_warning(None, None) is None
+    assert resolution_warning(0.0, 0.0) is None            # no cut, nothing to say

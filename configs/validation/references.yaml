@@ -208,8 +208,8 @@ convergence.cutting_radius_halving:
   rel_tol: 0.25
   unit: N
   why_tolerance: "25%: in --quick the coarse rung has only 4-5 discs across the cut depth; expect tighter agreement in the full ladder"
-convergence.scaling_study:
-  source: "Self-convergence (Roache 1998) of the bench cut's mean cutting resistance across the rungs of coupling.scaling (same cut, same window, radius halved per rung)"
+convergence.scaling_single_pair:
+  source: "Self-convergence (Roache 1998) of the prescribed bench cut's mean cutting resistance across the rungs of coupling.scaling (same cut, same window, radius halved per rung; one bed per rung, so one sample: the statistical case is convergence.scaling_study)"
   compare: value
   rel_tol: 0.25
   unit: N
@@ -308,3 +308,51 @@ convergence.ensemble_agreement:
   value: 0.05
   unit: "-"
   why_tolerance: "the 95 % level of the ensembles' t intervals; a small ensemble passes easily: read it with its n and convergence.ensemble_change"
+convergence.bench_radius_halving:
+  source: "issue 18, Must show (Convergence): the shipped bench's mean cutting resistance, payload and peak drag tension, each agreeing between its radius and half of it within 10 % or within their 95 % intervals (Welch's test of the ensembles not significant at 5 %), from `python -m coupling.converge configs/converge.yaml`"
+  compare: lower_bound
+  value: 3
+  unit: "-"
+  why_tolerance: "all three headline figures must agree; the measured value is how many do"
+convergence.scaling_study:
+  source: "issue 16, item 3: the bench's mean cutting resistance over replicate ensembles at the two finest radii of `python -m coupling.converge configs/converge.yaml` agrees within 10 % or within its 95 % intervals (Welch's test not significant at 5 %); 1 = agrees, 0 = differs"
+  compare: lower_bound
+  value: 1
+  unit: "-"
+  why_tolerance: "a verdict on statistics, not on one pair of samples"
+convergence.coarse_graining_repose:
+  source: "issue 18, Must show (Coarse-graining): two beds of one material at r and r/2 (its coarse-graining rule, docs/RESOLUTION.md section 4; a heap of the same size in metres) give the same angle of repose within 2 deg; measured: the bound of the 95 % Welch interval of the difference of the ensemble means"
+  compare: upper_bound
+  value: 2.0
+  unit: deg
+  why_tolerance: "issue 18: 2 deg; the whole interval must lie inside it (the two shown to agree)"
+convergence.coarse_graining_friction_angle:
+  source: "issue 18, Must show (Coarse-graining): the same shear-box peak friction angle within 2 deg at r and r/2 (python -m coupling.studies.coarse_graining); measured: the bound of the 95 % Welch interval of the difference"
+  compare: upper_bound
+  value: 2.0
+  unit: deg
+  why_tolerance: "issue 18: 2 deg; the whole interval must lie inside it"
+convergence.coarse_graining_wall_pressure:
+  source: "issue 18, Must show (Coarse-graining): the same lateral wall pressure within 2 % at r and r/2 (a settled box bed of the same size in metres); measured: the bound of the 95 % Welch interval of the difference, over the mean at r"
+  compare: upper_bound
+  value: 0.02
+  unit: "-"
+  why_tolerance: "issue 18: 2 %; the whole interval must lie inside it"
+convergence.coarse_graining_bulk_density:
+  source: "issue 15's density tolerance applied to issue 18's coarse-graining check: the same bulk density within 3 % at r and r/2; measured: the bound of the 95 % Welch interval of the difference, over the mean at r"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15: bulk density within 3 %"
+convergence.blade_rule_resolved:
+  source: "Self-convergence under radius halving (Roache 1998) of the blade force at fixed depth, from the coarsest radius whose cut is at least the rule's 10 diameters deep (coupling.core.resolution_rule; docs/RESOLUTION.md)"
+  compare: upper_bound
+  value: 0.10
+  unit: "-"
+  why_tolerance: "issue 18: within 10 % under radius halving at a depth-to-diameter ratio the rule allows"
+convergence.blade_rule_shallow:
+  source: "The same blade, halving from the finest radius whose cut is under the rule's 10 diameters: the rule's check must fail there, or the rule is not measured but assumed (issue 18)"
+  compare: lower_bound
+  value: 0.10
+  unit: "-"
+  why_tolerance: "issue 18: the blade fails the rule's 10 % check below the rule's depth-to-diameter ratio"

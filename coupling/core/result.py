@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coupling.core.loop import LoopCounters
+from coupling.core.resolution_rule import RESOLVED_DEPTH_IN_DIAMETERS, error_band
 
 J_PER_KWH = 3.6e6        # J in a kWh
 
@@ -52,6 +53,7 @@ class RunResult:
     bucket_length_m: float = float("nan")           # inside heel to tooth tip (bucket_lengths_dragged)
     floor_angle_in_frame_rad: float = 0.0            # the floor's heel-to-lip direction in the bucket frame
     initial_energies_J: dict | None = None           # physical front end: its stored energies at t = 0
+    bed_contact: dict | None = None                  # the bed's contact law and particles (SI) and its material
 
     def summary(self) -> dict:
         """``summary.json``: non-finite floats as null."""
@@ -180,8 +182,15 @@ class RunResult:
             depth = max(0.0, self.bed_surface_y_m - float(a["tip_y_m"].min()))
             out["max_cut_depth_m"] = depth
             out["cut_depth_in_diameters"] = depth / (2.0 * self.disc_radius_m)
+            band = error_band(out["cut_depth_in_diameters"])
+            out["cut_force_excess_band"] = list(band) if band is not None else None
         else:
-            out["max_cut_depth_m"] = out["cut_depth_in_diameters"] = None
+            out["max_cut_depth_m"] = out["cut_depth_in_diameters"] = out["cut_force_excess_band"] = None
+        out["resolved_depth_in_diameters"] = RESOLVED_DEPTH_IN_DIAMETERS
+        # the bucket's inside length (heel to tooth tip) in mean disc diameters [-] (issue 18)
+        out["bucket_length_in_diameters"] = (self.bucket_length_m / (2.0 * self.disc_radius_m)
+                                             if math.isfinite(self.bucket_length_m) else None)
+        out["bed_contact"] = self.bed_contact
         # carry angle: the floor's heel-to-lip line against the horizontal while carrying, + lip up
         carry = self._phase_rows(a, "carry")
         if carry is not None and "bucket_pitch_rad" in a:

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from coupling.core.config import ConfigError, physics_digest
+from coupling.core.resolution_rule import resolution_warning
 from coupling.core.result import RunResult, Timings
 from coupling.core.outputs import RunOutputs
 from coupling.core.schedule import TriggerInputs
@@ -32,7 +33,6 @@ log = logging.getLogger("coupling.run")
 # a cut shallower than this many mean disc diameters is flagged (issue 18: the bench's 2.5x force
 # drop from r = 30 to 7.5 mm comes from a cut under ten diameters deep; the rule itself is not yet
 # measured, so this is a warning, not a bound)
-RESOLVED_DEPTH_IN_DIAMETERS = 10.0
 
 class CoupledSession:
     """A coupled run of ``cfg`` (its folder ``cfg_dir``) with the mechanism ``model`` (from the
@@ -280,7 +280,8 @@ class CoupledSession:
             front_end=self._front_end_summary(), bucket_length_m=w.geo.length_m,
             floor_angle_in_frame_rad=w.geo.floor_angle_in_frame_rad,
             initial_energies_J=(self.model.energies(self.model.initial_state())
-                                if is_physical(self.model) else None))
+                                if is_physical(self.model) else None),
+            bed_contact=bed_contact_summary(w.spec))
 
     def _front_end_summary(self) -> dict:
         """What the front end was: its formulation and how the bucket's attitude was set."""
@@ -305,12 +306,9 @@ class CoupledSession:
             if v is not None and v < 0:
                 log.warning("%s went negative (%.0f N): a rigid rope would be pushing; the prescribed "
                             "path presses the bucket into the bank harder than it weighs", col, v)
-        d = s.get("cut_depth_in_diameters")
-        if d is not None and 0.0 < d < RESOLVED_DEPTH_IN_DIAMETERS:
-            log.warning("bed.disc_radius_m: the teeth cut %.2f m deep, %.1f disc diameters (< %g): a cut this "
-                        "shallow against the grain size is dominated by grain-scale interlocking, so its "
-                        "forces and fill depend on the disc radius (docs/RESOLUTION.md)",
-                        s["max_cut_depth_m"], d, RESOLVED_DEPTH_IN_DIAMETERS)
+        warn = resolution_warning(s.get("max_cut_depth_m"), s.get("cut_depth_in_diameters"))
+        if warn:
+            log.warning("%s", warn)
         if self.quiet:
             return
         log.info("done: %d discs, %.3f s simulated in %.1f s wall (JIT %.1f s, DEM build %.1f s); "
@@ -320,6 +318,17 @@ class CoupledSession:
                  100 * (s["coupling_overhead_fraction"] or 0.0))
         log.info("payload %.0f kg (fill factor %.2f), peak cutting resistance %.1f kN -> %s",
                  s["final_payload_kg"], s["fill_factor"], s["peak_cutting_resistance_N"] / 1e3, self.outputs.out)
+
+
+def bed_contact_summary(spec) -> dict:
+    """The bed's contact law and particles as the DEM ran them (SI, forces for the whole thickness)
+    and the material they came from (None: the config's dem keys)."""
+    return dict(material=spec.material, k_n_N_m=spec.k_n_N_m, restitution=spec.restitution,
+                friction=spec.friction,
+                wall_friction=spec.friction if spec.wall_friction is None else spec.wall_friction,
+                k_t_ratio=spec.k_t_ratio, rolling_friction=spec.rolling_friction, cohesion_N=spec.cohesion_N,
+                solid_density_kg_m3=spec.density_kg_m3, radius_spread=spec.radius_spread,
+                disc_radius_m=spec.radius_m, thickness_m=spec.thickness_m)
 
 
 def drag_distance(prev: dict | None, row: dict) -> float:

@@ -90,14 +90,25 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m coupling.studies.resolution", description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=Path("runs") / "resolution")
     p.add_argument("--quick", action="store_true", help="two radii, two beds, one depth (minutes)")
+    p.add_argument("--radii", type=float, nargs="+", metavar="R_M",
+                   help="mean disc radii (m), coarse to fine (default 0.008 0.004 0.002)")
+    p.add_argument("--depths", type=float, nargs="+", metavar="D_M", help="blade depths (m) (default 0.03 0.06)")
+    p.add_argument("--seeds", type=int, nargs="+", help="bed seeds, one bed each (default 5 6 7)")
     a = p.parse_args(argv)
-    import taichi_dem as td
-
-    td.init(arch="cpu", precision="f64")
     if a.quick:
         radii, depths, seeds = (0.008, 0.004), (0.06,), (5, 6)
     else:
         radii, depths, seeds = (0.008, 0.004, 0.002), (0.03, 0.06), (5, 6, 7)
+    radii, depths, seeds = tuple(a.radii or radii), tuple(a.depths or depths), tuple(a.seeds or seeds)
+    bad = ([f"--radii: {r} m must be in (0, 0.1]" for r in radii if not 0.0 < r <= 0.1]
+           + [f"--depths: {d} m must be in (0, 0.1] (the box is 0.14 m deep)" for d in depths if not 0.0 < d <= 0.1]
+           + ([f"--seeds: need at least 2 beds per radius for an interval, got {len(seeds)}"] if len(seeds) < 2 else []))
+    if bad:
+        print("error: " + "; ".join(bad), file=sys.stderr)
+        return 2
+    import taichi_dem as td
+
+    td.init(arch="cpu", precision="f64")
     res = blade_ladder(radii, depths, seeds)
     a.out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(a.out / "resolution.json", res)

@@ -84,6 +84,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--coupled-config", help="coupled-run config to run for case 6")
     p.add_argument("--converge-json", help="converge.json of `python -m coupling.converge` for case 5's "
                                            "ensemble ladder (default: runs/converge/converge.json)")
+    p.add_argument("--resolution-json", help="resolution.json of `python -m coupling.studies.resolution` for "
+                                              "case 5's blade-rule cases (default: docs/img/resolution_blade_rule.json)")
+    p.add_argument("--coarse-graining-json", help="coarse_graining.json of `python -m coupling.studies.coarse_graining` "
+                                                  "for case 5's coarse-graining cases (default: "
+                                                  "docs/img/coarse_graining_dry_sand.json)")
     p.add_argument("--paper-config", help="mechanism config for case 1 (default configs/marion7620.yaml)")
     p.add_argument("--arch", default="cpu", help="Taichi arch for the DEM cases (default cpu)")
     p.add_argument("--update", action="store_true",
@@ -131,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="validate_") as work:
         ctx = Context(quick=a.quick, fig_dir=fig_dir, work_dir=Path(work),
                       options={"scaling_csv": a.scaling_csv, "coupled_run": a.coupled_run,
-                               "converge_json": a.converge_json,
+                               "converge_json": a.converge_json, "resolution_json": a.resolution_json,
+                               "coarse_graining_json": a.coarse_graining_json,
                                "coupled_config": a.coupled_config, "paper_config": a.paper_config},
                       log=lambda s: print(s, flush=True))
         results = run_cases(ctx, refs, a.cases)

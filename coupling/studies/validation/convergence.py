@@ -84,7 +84,8 @@ def radius_ladder(ctx: Context) -> dict[str, Measured]:
 
 
 @case_group("convergence", [
-    ("convergence.scaling_study", "Bench cutting resistance change between the two finest rungs of coupling.studies.scaling"),
+    ("convergence.scaling_single_pair",
+     "Bench cutting resistance change between the two finest rungs of coupling.studies.scaling (one bed per rung)"),
 ])
 def scaling_study(ctx: Context) -> dict[str, Measured]:
     csv = Path(ctx.options.get("scaling_csv") or REPO / "runs" / "scaling" / "scaling.csv")
@@ -95,12 +96,16 @@ def scaling_study(ctx: Context) -> dict[str, Measured]:
     run["quantity"] = "mean_cutting_resistance_N of the bench cut over each rung's window (coupling.studies.scaling)"
     m = _measure(radii, forces, run, "mean cutting resistance [N]", ctx.fig_dir / "convergence_scaling.png",
                  "Bench cutting resistance per rung of the scaling study")
-    return {"convergence.scaling_study": m}
+    return {"convergence.scaling_single_pair": m}
 
 
 @case_group("convergence", [
     ("convergence.ensemble_change", "Bench cut over replicate ensembles: relative change between the two finest radii"),
     ("convergence.ensemble_agreement", "Bench cut over replicate ensembles: Welch p of the two finest radii"),
+    ("convergence.bench_radius_halving",
+     "Bench at its radius and half of it: headline figures agreeing (within 10 % or their intervals)"),
+    ("convergence.scaling_study",
+     "Bench mean cutting resistance, finest two radii of the ensemble ladder: agreeing on statistics"),
 ])
 def ensemble_ladder(ctx: Context) -> dict[str, Measured]:
     """From ``python -m coupling.converge configs/converge.yaml`` (``--converge-json``, default
@@ -133,11 +138,82 @@ def ensemble_ladder(ctx: Context) -> dict[str, Measured]:
     ax[0, 0].set_xlabel("disc radius [m]"); ax[0, 0].set_ylabel("mean cutting resistance [N]")
     fig_path = plotting.save(fig, ctx.fig_dir / "convergence_ensemble.png")
     table = ensemble_table(res)
+    # issue 18: the bench's headline figures agree between its radius and half of it, each within
+    # 10 % or within their intervals (Welch's difference not significant at 5 %)
+    agree, lines = 0, []
+    for name in BENCH_HEADLINES:
+        fp = res["quantities"].get(name, {}).get("finest_pair", {})
+        ch, p = fp.get("relative_change"), fp.get("welch_p")
+        ok = ch is not None and (abs(ch) <= res.get("rel_tol", 0.10) or (p is not None and p >= 0.05))
+        agree += int(ok)
+        lines.append(f"{name}: {'-' if ch is None else f'{100 * ch:+.1f} %'}, Welch p = "
+                     f"{'-' if p is None else f'{p:.2g}'} -> {'agrees' if ok else 'differs'}")
+    ch, p = pair.get("relative_change"), pair.get("welch_p")
+    stat_ok = ch is not None and (abs(ch) <= res.get("rel_tol", 0.10) or (p is not None and p >= 0.05))
+    halving = dict(run, quantities=list(BENCH_HEADLINES), per_quantity=lines)
+    halving.pop("per_radius", None)
     return {
         "convergence.ensemble_change": Measured(pair.get("relative_change"), dict(run), figures=[fig_path], note=note,
                                                 table=table),
         "convergence.ensemble_agreement": Measured(pair.get("welch_p"), dict(run), figures=[fig_path], note=note),
+        "convergence.bench_radius_halving": Measured(float(agree), halving, figures=[fig_path],
+                                                     note="; ".join(lines)),
+        # issue 16, item 3: passes or fails on statistics (1: the finest two agree within 10 % or
+        # within their intervals; 0: they differ by more, significantly), not on one pair of samples
+        "convergence.scaling_study": Measured(float(stat_ok), dict(run), figures=[fig_path], note=lines[0]),
     }
+
+
+BENCH_HEADLINES = ("mean_cutting_resistance_N", "final_payload_kg", "peaks.drag_tension_N.value")
+
+
+@case_group("convergence", [
+    ("convergence.blade_rule_resolved",
+     "Blade at fixed depth: change as the radius halves from the rule's depth (>= 10 diameters)"),
+    ("convergence.blade_rule_shallow",
+     "Blade at fixed depth: change as the radius halves from below the rule's depth"),
+])
+def blade_rule(ctx: Context) -> dict[str, Measured]:
+    """The resolution rule measured, not assumed (issue 18): from ``python -m coupling.studies.resolution``
+    (``--resolution-json``, default docs/img/resolution_blade_rule.json: a blade 0.06 m deep through beds of
+    r = 6, 3 and 1.5 mm, i.e. 5, 10 and 20 diameters, three beds each), the relative change of the
+    ensemble-mean blade force as the radius halves, from the coarsest rung at or above
+    :data:`coupling.core.resolution_rule.RESOLVED_DEPTH_IN_DIAMETERS` (must be within 10 %) and from the
+    finest rung below it (must exceed 10 %: the rule's check fails there)."""
+    import json
+
+    from coupling.core.resolution_rule import RESOLVED_DEPTH_IN_DIAMETERS as RULE
+
+    path = Path(ctx.options.get("resolution_json") or REPO / "docs" / "img" / "resolution_blade_rule.json")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found: run `python -m coupling.studies.resolution --radii 0.006 "
+                                "0.003 0.0015 --depths 0.06` or pass --resolution-json")
+    res = json.loads(path.read_text())
+    shown = path.resolve()
+    out = {}
+    for block_depth, block in res["depths"].items():
+        rows = block["rows"]
+        pairs = [(a, b) for a, b in zip(rows, rows[1:])]
+        above = [(a, b) for a, b in pairs if a["depth_in_diameters"] >= RULE - 1e-9]
+        below = [(a, b) for a, b in pairs if a["depth_in_diameters"] < RULE - 1e-9]
+        for cid, chosen in (("convergence.blade_rule_resolved", above[:1]),
+                            ("convergence.blade_rule_shallow", below[-1:])):
+            if cid in out or not chosen:
+                continue
+            a, b = chosen[0]
+            ch = (a["mean"] - b["mean"]) / b["mean"]          # relative to the finer rung [-]
+            run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+                   "depth_m": float(block_depth), "radii_m": [a["disc_radius_m"], b["disc_radius_m"]],
+                   "depth_in_diameters": [a["depth_in_diameters"], b["depth_in_diameters"]],
+                   "means_N_per_m": [a["mean"], b["mean"]], "ci95": [a["ci95"], b["ci95"]], "n": [a["n"], b["n"]]}
+            out[cid] = Measured(abs(ch), run, note=(
+                f"{a['depth_in_diameters']:.3g} -> {b['depth_in_diameters']:.3g} diameters: {a['mean']:.4g} -> "
+                f"{b['mean']:.4g} N/m ({100 * ch:+.1f} %); the rule: >= {RULE:g} diameters"))
+    for cid in ("convergence.blade_rule_resolved", "convergence.blade_rule_shallow"):
+        if cid not in out:
+            raise RuntimeError(f"{path}: no radius pair on the {'resolved' if 'resolved' in cid else 'shallow'} "
+                               f"side of {RULE:g} diameters")
+    return out
 
 
 def ensemble_table(res: dict) -> str:
@@ -162,3 +238,57 @@ def ensemble_table(res: dict) -> str:
         pair = f"{'-' if ch is None else f'{100 * ch:+.1f} %'}, p = {num(fp.get('welch_p'))}"
         rows.append(f"| `{name}` | " + " | ".join(cells) + f" | {pair} | {fp.get('verdict', '-')} |")
     return "\n".join(rows)
+
+
+COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg"),
+                   ("convergence.coarse_graining_friction_angle", "friction_angle_deg", "deg"),
+                   ("convergence.coarse_graining_wall_pressure", "lateral_pressure_Pa", "rel"),
+                   ("convergence.coarse_graining_bulk_density", "bulk_density_kg_m3", "rel"))
+
+
+@case_group("convergence", [
+    ("convergence.coarse_graining_repose", "One material at r and r/2 by its coarse-graining rule: angle of repose"),
+    ("convergence.coarse_graining_friction_angle", "One material at r and r/2: shear-box peak friction angle"),
+    ("convergence.coarse_graining_wall_pressure", "One material at r and r/2: lateral pressure on a side wall"),
+    ("convergence.coarse_graining_bulk_density", "One material at r and r/2: bulk density of the settled bed"),
+])
+def coarse_graining(ctx: Context) -> dict[str, Measured]:
+    """Issue 18's coarse-graining check from ``python -m coupling.studies.coarse_graining`` (JSON files,
+    ``--coarse-graining-json`` for one, default docs/img/coarse_graining_dry_sand*.json; a quantity is
+    taken from the last file that measured it): the bound of the 95 % Welch interval of the difference
+    between the two radii's ensemble means, max(|lo|, |hi|) (in degrees, or relative to the mean at r).
+    A case passes when the whole interval lies within the tolerance, i.e. when the two radii are shown
+    to agree, not merely not shown to differ."""
+    import json
+
+    given = ctx.options.get("coarse_graining_json")
+    paths = [Path(given)] if given else sorted((REPO / "docs" / "img").glob("coarse_graining_dry_sand*.json"))
+    if not paths or not all(p.is_file() for p in paths):
+        raise FileNotFoundError(f"{[str(p) for p in paths] or 'docs/img/coarse_graining_dry_sand*.json'} not "
+                                "found: run `python -m coupling.studies.coarse_graining configs/materials/"
+                                "dry_sand.yaml` or pass --coarse-graining-json")
+    docs = [(p, json.loads(p.read_text())) for p in paths]
+    out = {}
+    for cid, q, kind in COARSE_GRAINING:
+        found = [(p, d) for p, d in docs if d["quantities"].get(q, {}).get("pass") is not None]
+        if not found:
+            continue                     # reported as missing (a failure) by the runner
+        p, d = found[-1]
+        v = d["quantities"][q]
+        if v.get("diff_ci95") is None:
+            continue
+        lo, hi = v["diff_ci95"]
+        scale = 1.0 if kind == "deg" else abs(v["r"]["mean"])
+        bound = max(abs(lo), abs(hi)) / scale
+        shown = p.resolve()
+        run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+               "material": d["material"], "size": d["size"], "radii_m": [d["radius_m"]["r"], d["radius_m"]["r_half"]],
+               "replicates": d["replicates"], "sizes": {k: d["sizes"].get(k) for k in ("box_d", "box_m", "heap_discs")},
+               "mean_r": v["r"]["mean"], "mean_r_half": v["r_half"]["mean"], "ci95_r": v["r"]["ci95"],
+               "ci95_r_half": v["r_half"]["ci95"], "diff": v["diff"], "diff_ci95": [lo, hi], "welch_p": v["p"]}
+        unit = "deg" if kind == "deg" else "of the mean at r"
+        out[cid] = Measured(bound, run, note=(
+            f"r = {d['radius_m']['r']:g} m: {v['r']['mean']:.4g}, r/2: {v['r_half']['mean']:.4g}; difference "
+            f"{v['diff']:+.3g} [{lo:+.3g}, {hi:+.3g}] (95 % Welch, n = {v['r']['n']} and {v['r_half']['n']}, "
+            f"p = {v['p'] if v['p'] is None else round(v['p'], 3)}); the bound is in {unit}"))
+    return out

@@ -1,0 +1,204 @@
+"""Coarse-graining rule of the material file (issue 18) and ``python -m coupling.studies.coarse_graining``:
+the rule's closed forms, two cheap DEM checks that it reaches the engine (a cohesive pull between two
+discs, a settled single-file column's floor overlap) and the CLI's tiny smoke run and bad input."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coupling.core.material import MaterialSpec, load_material, replace_section, with_bed, with_contact
+
+ROOT = Path(__file__).resolve().parents[1]
+G = 9.81
+
+
+def cohesive(**cg) -> MaterialSpec:
+    m = with_contact(MaterialSpec(name="cg"), cohesion_N=100.0, k_n_N_m=1.0e6)
+    return replace_section(m, "coarse_graining", **cg) if cg else m
+
+
+# ------------------------------------------------------------------ the rule (no DEM)
+def test_default_rule_keeps_k_n_and_halves_cohesion_at_half_radius():
+    m = cohesive()
+    r = m.bed.radius_m
+    a, b = m.contact_at(r), m.contact_at(0.5 * r)
+    assert b["k_n"] == a["k_n"] == pytest.approx(1.0e6)
+    assert b["cohesion_N"] == pytest.approx(0.5 * a["cohesion_N"]) and a["cohesion_N"] == pytest.approx(100.0)
+    # thickness multiplies both; dimensionless parameters never scale
+    t = m.contact_at(0.25 * r, thickness_m=0.5)
+    assert t["k_n"] == pytest.approx(0.5e6) and t["cohesion_N"] == pytest.approx(0.5 * 100.0 * 0.25)
+    for k in ("friction", "restitution", "rolling_friction", "k_t_ratio"):
+        assert a[k] == b[k] == t[k]
+
+
+def test_cohesion_exponent_zero_keeps_cohesion():
+    m = cohesive(cohesion_exponent=0.0)
+    assert m.contact_at(0.5 * m.bed.radius_m)["cohesion_N"] == pytest.approx(100.0)
+
+
+def test_explicit_reference_radius():
+    """Values stated at r_ref = 0.02 m, bed at 0.01 m: the file's own law is already scaled."""
+    m = MaterialSpec.model_validate({"name": "x", "contact": {"cohesion_N": 80.0, "k_n_N_m": 2e6},
+                                     "bed": {"radius_m": 0.01},
+                                     "coarse_graining": {"reference_radius_m": 0.02, "k_n_exponent": 1.0}})
+    assert m.coarse_graining.reference_radius_m == 0.02
+    c = m.contact_at()
+    assert c["cohesion_N"] == pytest.approx(40.0) and c["k_n"] == pytest.approx(1e6)
+    assert m.contact_at(0.02)["cohesion_N"] == pytest.approx(80.0)
+    assert m.law().cohesion_N == pytest.approx(40.0)
+
+
+def test_with_bed_keeps_the_reference_pinned():
+    m = cohesive()
+    h = with_bed(m, radius_m=0.5 * m.bed.radius_m)
+    assert h.coarse_graining.reference_radius_m == m.coarse_graining.reference_radius_m == m.bed.radius_m
+    a, b = m.contact_at(), h.contact_at()
+    assert {k for k in a if a[k] != b[k]} == {"cohesion_N"}
+    assert b["cohesion_N"] == pytest.approx(0.5 * a["cohesion_N"])
+
+
+def test_study_variants_and_override():
+    from coupling.studies.coarse_graining import variants
+
+    m = cohesive()
+    a, b = variants(m)
+    assert b.bed.radius_m == pytest.approx(0.5 * a.bed.radius_m)
+    assert b.contact_at()["cohesion_N"] == pytest.approx(50.0)
+    a0, b0 = variants(m, cohesion_exponent=0.0)
+    assert a0.coarse_graining.cohesion_exponent == 0.0 and b0.contact_at()["cohesion_N"] == pytest.approx(100.0)
+
+
+def test_welch_and_compare_against_hand_values():
+    from scipy import stats
+
+    from coupling.studies.coarse_graining import compare, welch
+
+    a, b = [30.0, 31.0, 29.5], [33.0, 34.5, 33.2]
+    w = welch(a, b)
+    assert w["diff"] == pytest.approx(np.mean(b) - np.mean(a))
+    assert w["p"] == pytest.approx(stats.ttest_ind(b, a, equal_var=False).pvalue)
+    assert w["diff_ci95"][0] > 0.0                      # resolved: the interval excludes 0
+    m = MaterialSpec(name="x")
+    assert compare("repose_deg", a, b, m)["pass"] is False       # 3.1 deg > 2 deg
+    assert compare("repose_deg", a, [x + 1.0 for x in a], m)["pass"] is True
+    q = compare("lateral_pressure_Pa", [100.0, 101.0, 99.0], [103.0, 104.0, 102.0], m)
+    assert q["rel_diff"] == pytest.approx(0.03) and q["pass"] is False
+    assert compare("K", a, b, m)["pass"] is None
+    assert compare("repose_deg", [30.0, float("nan")], b, m)["pass"] is False   # n = 1 at r
+
+
+def test_classify_walls_from_contact_points():
+    from coupling.studies.coarse_graining import classify_walls
+
+    pts = np.array([[0.0, 0.05], [0.0, 0.02], [0.3, 0.04], [0.1, 0.0], [0.2, 0.0]])
+    seg = np.array([1, 1, 2, 0, 0])
+    assert classify_walls(pts, seg, 0.3, 0.01) == {"left": 1, "right": 2, "floor": 0}
+
+
+# ------------------------------------------------------------------ the rule in the engine (cheap DEM)
+def _pull(td, mat, frac: float) -> float:
+    """|F_n| [N] between two still discs of the material's radius overlapping by
+    frac * cohesion / k_n, after one step without gravity: |k delta - c| = (1 - frac) c."""
+    r = mat.bed.radius_m
+    c = mat.contact_at()
+    delta = frac * c["cohesion_N"] / c["k_n"]
+    sim = td.Simulation(law=mat.law(), wall_law=mat.wall_law(), gravity=(0.0, 0.0), thickness_m=1.0, dt=None,
+                        domain=((-10 * r, -10 * r), (10 * r, 10 * r)))
+    sim.add_discs(x=np.array([[-r + 0.5 * delta, 0.0], [r - 0.5 * delta, 0.0]]), radius=np.full(2, r),
+                  density=np.full(2, mat.contact.solid_density_kg_m3))
+    sim.step(1)
+    return float(sim.contact_force_magnitudes()[0])
+
+
+@pytest.mark.parametrize("exponent, ratio", [(1.0, 0.5), (0.0, 1.0)])
+def test_cohesive_pull_scales_with_radius(taichi_runtime, exponent, ratio):
+    """The cohesive pull of two touching discs at r / 2 is half that at r under the 2-D rule (so the
+    tensile strength F_c / (2 r) of the bed is kept), the same with exponent 0."""
+    m = cohesive(cohesion_exponent=exponent)
+    h = with_bed(m, radius_m=0.5 * m.bed.radius_m)
+    f_r, f_h = _pull(taichi_runtime, m, 0.25), _pull(taichi_runtime, h, 0.25)
+    assert f_r == pytest.approx(75.0, rel=0.03)
+    assert f_h / f_r == pytest.approx(ratio, rel=1e-3)
+
+
+def _column_overlap(td, mat, height_m: float) -> tuple:
+    """A single-file column of equal discs (the material's radius) to ``height_m`` on a floor, settled:
+    the floor overlap / r and its closed form N m g / (k_n r)."""
+    r = mat.bed.radius_m
+    n = int(round(height_m / (2.0 * r)))
+    rho = mat.contact.solid_density_kg_m3
+    sim = td.Simulation(law=mat.law(), wall_law=mat.wall_law(), gravity=(0.0, -G), thickness_m=1.0, dt=None,
+                        domain=((-5 * r, -r), (5 * r, 1.5 * height_m + 4 * r)))
+    sim.add_segment((-3 * r, 0.0), (3 * r, 0.0))
+    sim.add_discs(x=np.c_[np.zeros(n), r * (1.0 + 2.0 * np.arange(n)) * 1.0005], radius=np.full(n, r),
+                  density=np.full(n, rho))
+    m = rho * math.pi * r * r
+    td.settle(sim, ke_per_disc_J=1e-8 * m * G * r, max_time_s=2.0, check_every_s=0.01, quench=True)
+    y0 = float(np.min(np.asarray(sim.positions())[:, 1]))
+    return (r - y0) / r, n * m * G / (mat.contact_at()["k_n"] * r)
+
+
+def test_column_floor_overlap_per_radius_kept_by_the_rule(taichi_runtime):
+    """A column of fixed height (the same floor stress) at r and r / 2: delta / r is the same with
+    k_n exponent 0 (2-D similarity), twice as large at r / 2 with exponent 1; both match N m g / k_n."""
+    m = load_material("dry_sand")
+    h = with_bed(m, radius_m=0.5 * m.bed.radius_m)
+    h1 = with_bed(replace_section(m, "coarse_graining", k_n_exponent=1.0), radius_m=0.5 * m.bed.radius_m)
+    (o_r, c_r), (o_h, c_h), (o_1, c_1) = (_column_overlap(taichi_runtime, x, 0.08) for x in (m, h, h1))
+    for o, c in ((o_r, c_r), (o_h, c_h), (o_1, c_1)):
+        assert o == pytest.approx(c, rel=0.02)
+    assert o_h / o_r == pytest.approx(1.0, rel=0.02)
+    assert o_1 / o_r == pytest.approx(2.0, rel=0.04)
+
+
+# ------------------------------------------------------------------ the CLI
+def test_cli_tiny_writes_its_json(taichi_runtime, tmp_path):
+    from coupling.studies.coarse_graining import TOLERANCES, main
+
+    out = tmp_path / "cg"
+    rc = main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny",
+               "--replicates", "2"])
+    assert rc in (0, 1)
+    res = json.loads((out / "coarse_graining.json").read_text())
+    assert (out / "coarse_graining.png").stat().st_size > 1000
+    for k in ("material", "size", "replicates", "radius_m", "rule", "quantities", "pass", "all_pass", "runs",
+              "run_wall_s", "wall_s", "failed_runs"):
+        assert k in res
+    assert res["failed_runs"] == []
+    assert res["radius_m"]["r_half"] == pytest.approx(0.5 * res["radius_m"]["r"])
+    assert set(res["quantities"]) == set(TOLERANCES)
+    assert res["all_pass"] == all(res["pass"].values()) and (rc == 0) == res["all_pass"]
+    for q, v in res["quantities"].items():
+        for key in ("r", "r_half"):
+            assert set(v[key]) >= {"mean", "std", "ci95", "n", "values"} and len(v[key]["values"]) == 2
+        assert {"diff", "p", "tolerance", "pass"} <= set(v)
+    # physical size fixed: 4x the heap and box discs at r/2, the same shear box in diameters
+    r0, r1 = res["runs"]["r"][0], res["runs"]["r_half"][0]
+    assert r1["heap"]["n_discs"] == 4 * r0["heap"]["n_discs"]
+    assert 3.0 < r1["box"]["n_discs"] / r0["box"]["n_discs"] < 5.0
+    assert r1["shear"]["n_discs"] == r0["shear"]["n_discs"]
+    assert res["rule"]["contact_r_half"]["k_n"] == res["rule"]["contact_r"]["k_n"]
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--replicates", "1"], "replicates"),
+    (["--size", "huge"], "size"),
+    (["--cohesion-exponent", "9"], "cohesion_exponent"),
+])
+def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, key):
+    from coupling.studies.coarse_graining import main
+
+    out = tmp_path / "cg"
+    assert main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), *args]) == 2
+    assert key in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cli_missing_material_exits_2(tmp_path, capsys):
+    from coupling.studies.coarse_graining import main
+
+    out = tmp_path / "cg"
+    assert main([str(tmp_path / "nope.yaml"), "--out", str(out)]) == 2
+    assert "does not exist" in capsys.readouterr().err and not out.exists()
