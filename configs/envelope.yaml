@@ -1,8 +1,10 @@
-# The operating-envelope study (issue 16) on the physical bench dig (configs/bench.yaml: ~16k discs,
-# the bucket on elastic ropes, Ward-Leonard winches): 3 drag commands x 3 hoist commands of the dig
-# phase, 3 replicates per cell, each 10 s long (about 4 bucket lengths of haul at the dig's rates;
-# the bench's 17 m bed may end before 3). A LONG study: 27 runs of ~10-15 min each on 2 cores
-# (hours); run it on a cluster (docs/SWEEPS.md). The small-budget default is configs/envelope_smoke.yaml.
+# The operating-envelope study (issue 16) on the physical bench dig (configs/bench.yaml: discs of
+# r = 20 mm, the bucket on elastic ropes, Ward-Leonard winches): 3 drag commands x 3 hoist commands of
+# the dig phase, 3 replicates per cell, each 10 s long (about 4 bucket lengths of haul at the dig's
+# rates), on the bench's bed lengthened to 24 m (~29k discs) so that 3 bucket lengths of drag stay on
+# it (the bench's own 12 m bed holds its 2.5 s). A LONG study: 27 runs of roughly 15-20 min each on
+# 2 cores (hours; not yet run in full); run it on a cluster (docs/SWEEPS.md). The small-budget
+# default is configs/envelope_smoke.yaml.
 #   python -m coupling.sweep configs/envelope.yaml [--scheduler tcp://host:8786]
 base_config: bench.yaml               # relative to this file's folder
 design:
@@ -25,6 +27,7 @@ responses:                            # sweep.csv's columns (the envelope reads 
   - peaks.F12y_N.value
 set:
   run.duration_s: 10.0
+  bed.length_m: 24.0                  # 3 bucket lengths (13.5 m) of drag ahead of the teeth, and a margin
   output.plots: false
   output.gif: false
   output.vtk_interval_s: null
