@@ -4,8 +4,8 @@
 # out, the bucket lands on its heel and tips onto its floor; the drag hauls it into ~15k discs of
 # r = 20 mm, the hoist paying out faster than the drag pulls its rope out so that the bucket's weight
 # rests on the bank. Penetration, pitch, fill, rope tensions and any stall are predictions.
-# Resolved by the rule of docs/RESOLUTION.md (issue 18): the cut reaches ~0.47 m, about 12 disc
-# diameters (>= 10); the bed is 12 m x 1.8 m (2.6 cut depths below the cut, 3 m ahead of the teeth'
+# Sized by the resolution rule of docs/RESOLUTION.md (issue 18): the cut reaches ~0.47 m, about 12
+# disc diameters, not yet the 15 the rule now asks (the run warns; 15 mm would take ~4-5 min); the bed is 12 m x 1.8 m (2.6 cut depths below the cut, 3 m ahead of the teeth'
 # final position) so that the finer discs cost no more than the first version's 30 mm on 17 m x 3.2 m.
 # The prescribed cut of the first version is configs/bench_prescribed.yaml.
 # Sized to finish in under 5 minutes on 2 otherwise idle CPU cores, including JIT and the first bed
@@ -23,7 +23,7 @@ mechanism:
 bucket:
   angle_offset_deg: 0.0              # the physical bucket frame has its floor along x
 bed:
-  disc_radius_m: 0.02               # the cut ~12 diameters deep (docs/RESOLUTION.md: >= 10 for ~10 %)
+  disc_radius_m: 0.02               # the cut ~12 diameters deep (docs/RESOLUTION.md: 15 for ~10 %)
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0        # 2-D packing ~0.84 -> bulk ~1.85 t/m^3 (overburden bank 1.6-2.0)
   length_m: 12.0

@@ -138,4 +138,5 @@ def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runti
                                              * bc["disc_radius_m"] / mat.coarse_graining.reference_radius_m)
     # the bed settled at the material's density: bulk = area fraction x solid density (0.75-0.91)
     assert 0.75 < s["bed_bulk_density_kg_m3"] / mat.contact.solid_density_kg_m3 < 0.91
-    assert s["resolved_depth_in_diameters"] == 10.0
+    from coupling.core.resolution_rule import RESOLVED_DEPTH_IN_DIAMETERS
+    assert s["resolved_depth_in_diameters"] == RESOLVED_DEPTH_IN_DIAMETERS

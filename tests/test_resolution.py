@@ -66,7 +66,8 @@ def test_a_cut_under_the_rule_warns_with_the_key_and_the_measured_band():
 
     w = resolution_warning(0.3, 5.0)
     lo, hi = error_band(5.0)
-    assert w.startswith("bed.disc_radius_m: the teeth cut 0.30 m deep, 5.0 disc diameters (< 10)")
+    assert w.startswith("bed.disc_radius_m: the teeth cut 0.30 m deep, 5.0 disc diameters (< 15)")
     assert f"{100 * lo:+.0f} to {100 * hi:+.0f} %" in w and lo > 0.1
-    assert resolution_warning(0.5, 12.0) is None and resolution_warning(None, None) is None
+    assert resolution_warning(0.5, 16.0) is None and resolution_warning(None, None) is None
+    assert resolution_warning(0.47, 12.0) is not None       # the shipped bench's cut warns
     assert resolution_warning(0.0, 0.0) is None            # no cut, nothing to say

@@ -345,13 +345,13 @@ convergence.coarse_graining_bulk_density:
   unit: "-"
   why_tolerance: "issue 15: bulk density within 3 %"
 convergence.blade_rule_resolved:
-  source: "Self-convergence under radius halving (Roache 1998) of the blade force at fixed depth, from the coarsest radius whose cut is at least the rule's 10 diameters deep (coupling.core.resolution_rule; docs/RESOLUTION.md)"
+  source: "Self-convergence under radius halving (Roache 1998) of the blade force at fixed depth, from the coarsest radius whose cut is at least the rule's 15 diameters deep (coupling.core.resolution_rule; docs/RESOLUTION.md)"
   compare: upper_bound
   value: 0.10
   unit: "-"
   why_tolerance: "issue 18: within 10 % under radius halving at a depth-to-diameter ratio the rule allows"
 convergence.blade_rule_shallow:
-  source: "The same blade, halving from the finest radius whose cut is under the rule's 10 diameters: the rule's check must fail there, or the rule is not measured but assumed (issue 18)"
+  source: "The same blade, halving from the finest radius whose cut is under the rule's 15 diameters: the rule's check must fail there, or the rule is not measured but assumed (issue 18)"
   compare: lower_bound
   value: 0.10
   unit: "-"

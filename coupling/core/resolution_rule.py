@@ -6,14 +6,17 @@ discs halve in radius, three beds per radius; docs/img/resolution_blade.json and
 docs/img/resolution_blade_rule.json): :data:`BLADE_EXCESS` holds how far the steady blade force lay
 above a resolved estimate, by two estimates: the Richardson limit of the first study's three radii
 at each of its two depths, and the finest mean measured (r = 1.5 mm, 20 diameters) at 0.06 m over
-both studies.  A cut of at least :data:`RESOLVED_DEPTH_IN_DIAMETERS` lay 4-13 % above; the blade's
-own check of the rule (docs/RESOLUTION.md, section 5) does not yet confirm it.
+both studies.  A cut of at least :data:`RESOLVED_DEPTH_IN_DIAMETERS` lay 4-5 % above; one of 10 lay
+13 % above.  The rule's check by radius halving from 15 diameters is not measured yet.
 """
 from __future__ import annotations
 
 import math
 
-RESOLVED_DEPTH_IN_DIAMETERS = 10.0
+# the smallest measured depth at which the blade force lay within 10 % of its resolved estimate (+4-5 %
+# at 15 diameters, +13 % at 10: docs/RESOLUTION.md, section 5); the bench's own ladder agrees (its
+# cutting resistance still falls 14 % from 12 to 25 diameters, section 3)
+RESOLVED_DEPTH_IN_DIAMETERS = 15.0
 
 # (cut depth / mean disc diameter [-], excess of the blade force over a resolved estimate [-]):
 # docs/RESOLUTION.md, sections 1 and 5 (2026-12-17, 3 beds per radius); first the departures from

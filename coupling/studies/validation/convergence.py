@@ -169,7 +169,7 @@ BENCH_HEADLINES = ("mean_cutting_resistance_N", "final_payload_kg", "peaks.drag_
 
 @case_group("convergence", [
     ("convergence.blade_rule_resolved",
-     "Blade at fixed depth: change as the radius halves from the rule's depth (>= 10 diameters)"),
+     "Blade at fixed depth: change as the radius halves from the rule's depth (>= 15 diameters)"),
     ("convergence.blade_rule_shallow",
      "Blade at fixed depth: change as the radius halves from below the rule's depth"),
 ])
@@ -210,9 +210,11 @@ def blade_rule(ctx: Context) -> dict[str, Measured]:
                 f"{a['depth_in_diameters']:.3g} -> {b['depth_in_diameters']:.3g} diameters: {a['mean']:.4g} -> "
                 f"{b['mean']:.4g} N/m ({100 * ch:+.1f} %); the rule: >= {RULE:g} diameters"))
     for cid in ("convergence.blade_rule_resolved", "convergence.blade_rule_shallow"):
-        if cid not in out:
-            raise RuntimeError(f"{path}: no radius pair on the {'resolved' if 'resolved' in cid else 'shallow'} "
-                               f"side of {RULE:g} diameters")
+        if cid not in out:                    # reported as an error of this case alone
+            side = "at or above" if "resolved" in cid else "below"
+            out[cid] = RuntimeError(f"not measured: {path.name} has no radius halving whose coarser cut is {side} "
+                                    f"the rule's {RULE:g} diameters (run coupling.studies.resolution with "
+                                    "such radii)")
     return out
 
 
@@ -272,10 +274,12 @@ def coarse_graining(ctx: Context) -> dict[str, Measured]:
     for cid, q, kind in COARSE_GRAINING:
         found = [(p, d) for p, d in docs if d["quantities"].get(q, {}).get("pass") is not None]
         if not found:
-            continue                     # reported as missing (a failure) by the runner
+            out[cid] = RuntimeError(f"not measured: no {q} in {', '.join(p.name for p in paths)}")
+            continue
         p, d = found[-1]
         v = d["quantities"][q]
         if v.get("diff_ci95") is None:
+            out[cid] = RuntimeError(f"{p.name}: {q} has no interval of the difference (fewer than 2 beds a side)")
             continue
         lo, hi = v["diff_ci95"]
         scale = 1.0 if kind == "deg" else abs(v["r"]["mean"])
