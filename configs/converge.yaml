@@ -7,7 +7,8 @@
 # two compared by Welch's test and against rel_tol; a Richardson estimate where the trend is monotone)
 # and converge.png. docs/VALIDATION.md's convergence.ensemble_* cases read converge.json
 # (python -m coupling.validate --cases convergence --converge-json runs/converge/converge.json --update).
-# Cost on 2 cores: ~0.5 min per replicate at 40 mm, ~2 min at 20 mm, ~20 min at 10 mm (BENCHMARKS.md).
+# Cost on 2 cores (eighth session, 2 workers, other work beside): 31-40 s per replicate at 40 mm, 5.5-5.8 min
+# at 20 mm, 20-39 min at 10 mm; 73 min in all (BENCHMARKS.md). Result: docs/RESOLUTION.md, section 3.
 # The first bench's ladder (r = 60/30/15 mm on its 17 m x 3.2 m bed) is in docs/RESOLUTION.md, section 3.
 # The prescribed cut's ladder (the first version's bench) is configs/converge_prescribed.yaml.
 base_config: bench.yaml   # relative to this file's folder

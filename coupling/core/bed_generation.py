@@ -40,7 +40,6 @@ weight).
 from __future__ import annotations
 
 import logging
-from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -87,18 +86,19 @@ def lattice(spec: BedSpec) -> tuple[np.ndarray, np.ndarray]:
 def make_law(td, spec: BedSpec, wall: bool = False):
     """The disc-disc law, or with ``wall`` the disc-wall (and disc-bucket) law: the bed's
     ``wall_friction`` and no cohesion (as :meth:`coupling.core.material.MaterialSpec.wall_law`)."""
+    wall_mu = spec.friction if spec.wall_friction is None else spec.wall_friction
     return td.LinearSpringDashpot(k_n=spec.k_n_N_m, restitution=spec.restitution,
-                                  friction=spec.wall_friction if wall else spec.friction,
+                                  friction=wall_mu if wall else spec.friction,
                                   k_t_ratio=spec.k_t_ratio, rolling_friction=spec.rolling_friction,
                                   cohesion_N=0.0 if wall else spec.cohesion_N)
 
 
 def make_simulation(td, spec: BedSpec):
-    """An empty Simulation with the bed's contact law, thickness, time step and domain."""
+    """An empty Simulation with the bed's contact law, thickness, time step and domain (a wall law
+    of its own only where it differs from the disc law, so beds without a material are as before)."""
     kw = {}
     if spec.wall_friction is not None or spec.cohesion_N > 0.0:
-        kw["wall_law"] = make_law(td, spec, wall=True) if spec.wall_friction is not None else \
-            make_law(td, replace(spec, wall_friction=spec.friction), wall=True)
+        kw["wall_law"] = make_law(td, spec, wall=True)
     return td.Simulation(law=make_law(td, spec), gravity=(0.0, -spec.gravity_m_s2),
                          thickness_m=spec.thickness_m,
                          dt=spec.dt_s, dt_fraction=spec.dt_fraction, domain=spec.domain_m, **kw)

@@ -15,7 +15,7 @@ import math
 
 # the smallest measured depth at which the blade force lay within 10 % of its resolved estimate (+4-5 %
 # at 15 diameters, +13 % at 10: docs/RESOLUTION.md, section 5); the bench's own ladder agrees (its
-# cutting resistance still falls 14 % from 12 to 25 diameters, section 3)
+# cutting resistance still falls 12 % from 12 to 25 diameters, section 3)
 RESOLVED_DEPTH_IN_DIAMETERS = 15.0
 
 # (cut depth / mean disc diameter [-], excess of the blade force over a resolved estimate [-]):

@@ -1,6 +1,9 @@
 """``python -m coupling.studies.coarse_graining MATERIAL [--out DIR] [--size tiny|quick]
-[--replicates N] [--threads N] [--cohesion-exponent X]``: does the bulk response of a material
-stay the same when its discs are halved by the coarse-graining rule (issue 18)?
+[--replicates N] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]``:
+does the bulk response of a material stay the same when its discs are halved by the coarse-graining
+rule (issue 18)?  ``--tests`` runs some of the three tests (the others' quantities are "not run");
+``--box-diameters`` sets the box bed in diameters of r (a box 20 diameters wide is too narrow for its
+wall pressure to be the bulk's: docs/RESOLUTION.md, section 6).
 
 For one material file (``configs/materials/NAME.yaml``) the bulk response is measured at the file's
 mean radius r and at r / 2, the second material being ``with_bed(mat, radius_m=r / 2)``, whose contact

@@ -174,72 +174,51 @@ BENCH_HEADLINES = ("mean_cutting_resistance_N", "final_payload_kg", "peaks.drag_
      "Blade at fixed depth: change as the radius halves from below the rule's depth"),
 ])
 def blade_rule(ctx: Context) -> dict[str, Measured]:
-    """The resolution rule measured, not assumed (issue 18): from ``python -m coupling.studies.resolution``
-    (``--resolution-json``, default docs/img/resolution_blade_rule.json: a blade 0.06 m deep through beds of
-    r = 6, 3 and 1.5 mm, i.e. 5, 10 and 20 diameters, three beds each), the relative change of the
-    ensemble-mean blade force as the radius halves, from the coarsest rung at or above
-    :data:`coupling.core.resolution_rule.RESOLVED_DEPTH_IN_DIAMETERS` (must be within 10 %) and from the
-    finest rung below it (must exceed 10 %: the rule's check fails there)."""
+    """The resolution rule measured, not assumed (issue 18): from the blade studies of
+    ``python -m coupling.studies.resolution`` (``--resolution-json`` for one file, default every
+    docs/img/resolution_blade*.json), the relative change of the ensemble-mean blade force when the
+    radius halves, over every pair of neighbouring radii at every depth: from the shallowest coarser cut
+    at or above :data:`coupling.core.resolution_rule.RESOLVED_DEPTH_IN_DIAMETERS` (must be within 10 %),
+    and from the deepest coarser cut below it (must exceed 10 %: the rule's check fails there)."""
     import json
 
     from coupling.core.resolution_rule import RESOLVED_DEPTH_IN_DIAMETERS as RULE
 
-    path = Path(ctx.options.get("resolution_json") or REPO / "docs" / "img" / "resolution_blade_rule.json")
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} not found: run `python -m coupling.studies.resolution --radii 0.006 "
-                                "0.003 0.0015 --depths 0.06` or pass --resolution-json")
-    res = json.loads(path.read_text())
-    shown = path.resolve()
+    given = ctx.options.get("resolution_json")
+    paths = [Path(given)] if given else sorted((REPO / "docs" / "img").glob("resolution_blade*.json"))
+    if not paths or not all(p.is_file() for p in paths):
+        raise FileNotFoundError(f"{[str(p) for p in paths] or 'docs/img/resolution_blade*.json'} not found: run "
+                                "`python -m coupling.studies.resolution` or pass --resolution-json")
+    pairs = []                                    # (path, depth_m, coarser row, finer row)
+    for path in paths:
+        res = json.loads(path.read_text())
+        for depth, block in res["depths"].items():
+            rows = block["rows"]
+            pairs += [(path, float(depth), a, b) for a, b in zip(rows, rows[1:])
+                      if abs(a["disc_radius_m"] - 2.0 * b["disc_radius_m"]) < 1e-9 * a["disc_radius_m"]]
+    above = sorted((p for p in pairs if p[2]["depth_in_diameters"] >= RULE - 1e-9),
+                   key=lambda p: p[2]["depth_in_diameters"])
+    below = sorted((p for p in pairs if p[2]["depth_in_diameters"] < RULE - 1e-9),
+                   key=lambda p: p[2]["depth_in_diameters"])
     out = {}
-    for block_depth, block in res["depths"].items():
-        rows = block["rows"]
-        pairs = [(a, b) for a, b in zip(rows, rows[1:])]
-        above = [(a, b) for a, b in pairs if a["depth_in_diameters"] >= RULE - 1e-9]
-        below = [(a, b) for a, b in pairs if a["depth_in_diameters"] < RULE - 1e-9]
-        for cid, chosen in (("convergence.blade_rule_resolved", above[:1]),
-                            ("convergence.blade_rule_shallow", below[-1:])):
-            if cid in out or not chosen:
-                continue
-            a, b = chosen[0]
-            ch = (a["mean"] - b["mean"]) / b["mean"]          # relative to the finer rung [-]
-            run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
-                   "depth_m": float(block_depth), "radii_m": [a["disc_radius_m"], b["disc_radius_m"]],
-                   "depth_in_diameters": [a["depth_in_diameters"], b["depth_in_diameters"]],
-                   "means_N_per_m": [a["mean"], b["mean"]], "ci95": [a["ci95"], b["ci95"]], "n": [a["n"], b["n"]]}
-            out[cid] = Measured(abs(ch), run, note=(
-                f"{a['depth_in_diameters']:.3g} -> {b['depth_in_diameters']:.3g} diameters: {a['mean']:.4g} -> "
-                f"{b['mean']:.4g} N/m ({100 * ch:+.1f} %); the rule: >= {RULE:g} diameters"))
-    for cid in ("convergence.blade_rule_resolved", "convergence.blade_rule_shallow"):
-        if cid not in out:                    # reported as an error of this case alone
-            side = "at or above" if "resolved" in cid else "below"
-            out[cid] = RuntimeError(f"not measured: {path.name} has no radius halving whose coarser cut is {side} "
-                                    f"the rule's {RULE:g} diameters (run coupling.studies.resolution with "
-                                    "such radii)")
+    for cid, chosen, side in (("convergence.blade_rule_resolved", above[:1], "at or above"),
+                              ("convergence.blade_rule_shallow", below[-1:], "below")):
+        if not chosen:                            # reported as an error of this case alone
+            out[cid] = RuntimeError(f"not measured: no radius halving in {', '.join(p.name for p in paths)} whose "
+                                    f"coarser cut is {side} the rule's {RULE:g} diameters (run "
+                                    "coupling.studies.resolution with such radii)")
+            continue
+        path, depth, a, b = chosen[0]
+        ch = (a["mean"] - b["mean"]) / b["mean"]          # relative to the finer rung [-]
+        shown = path.resolve()
+        run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+               "depth_m": depth, "radii_m": [a["disc_radius_m"], b["disc_radius_m"]],
+               "depth_in_diameters": [a["depth_in_diameters"], b["depth_in_diameters"]],
+               "means_N_per_m": [a["mean"], b["mean"]], "ci95": [a["ci95"], b["ci95"]], "n": [a["n"], b["n"]]}
+        out[cid] = Measured(abs(ch), run, note=(
+            f"{a['depth_in_diameters']:.3g} -> {b['depth_in_diameters']:.3g} diameters at {depth:g} m: "
+            f"{a['mean']:.4g} -> {b['mean']:.4g} N/m ({100 * ch:+.1f} % of the finer); the rule: >= {RULE:g} diameters"))
     return out
-
-
-def ensemble_table(res: dict) -> str:
-    """converge.json as a markdown table: every quantity's ensemble mean with its interval and n at
-    each radius, then the finest pair's relative change, Welch p and verdict."""
-    def num(x):
-        return "-" if x is None else f"{x:.4g}"
-
-    radii = res["radii_m"]
-    lvl = int(round(100 * res.get("level", 0.95)))
-    head = ("| quantity | " + " | ".join(f"r = {1e3 * r:g} mm: mean [{lvl} % CI] (n)" for r in radii)
-            + " | finest pair: change, Welch p | verdict |")
-    rows = [head, "|" + "---|" * (len(radii) + 3)]
-    for name, q in res["quantities"].items():
-        per = {p["disc_radius_m"]: p for p in q["per_radius"]}
-        cells = []
-        for r in radii:
-            p = per.get(r, {})
-            cells.append(f"{num(p.get('mean'))} [{num(p.get('ci95_lo'))}, {num(p.get('ci95_hi'))}] ({p.get('n', 0)})")
-        fp = q.get("finest_pair", {})
-        ch = fp.get("relative_change")
-        pair = f"{'-' if ch is None else f'{100 * ch:+.1f} %'}, p = {num(fp.get('welch_p'))}"
-        rows.append(f"| `{name}` | " + " | ".join(cells) + f" | {pair} | {fp.get('verdict', '-')} |")
-    return "\n".join(rows)
 
 
 COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg"),
