@@ -34,8 +34,9 @@ def test_the_ladder_reports_means_changes_and_the_limit(monkeypatch):
 
 def test_the_runs_error_band_is_the_blade_studys_measurement():
     """coupling.core.resolution_rule.BLADE_EXCESS repeats the committed studies' excesses
-    (docs/img/resolution_blade*.json): the first study's departures from its Richardson limits and
-    both studies' departures at 0.06 m from their finest mean; the band narrows as the cut deepens."""
+    (docs/img/resolution_blade*.json): the first study's departures from its Richardson limits,
+    both studies' departures at 0.06 m from their finest mean and the 0.09 m study's from its finest;
+    the band narrows as the cut deepens."""
     import json
     from pathlib import Path
 
@@ -49,6 +50,10 @@ def test_the_runs_error_band_is_the_blade_studys_measurement():
     rows = first["depths"]["0.06"]["rows"] + rule["depths"]["0.06"]["rows"]
     finest = min(rows, key=lambda x: x["disc_radius_m"])
     measured += [(x["depth_in_diameters"], (x["mean"] - finest["mean"]) / finest["mean"]) for x in rows
+                 if x is not finest]
+    deep = json.loads((img / "resolution_blade_rule15.json").read_text())["depths"]["0.09"]["rows"]
+    finest = min(deep, key=lambda x: x["disc_radius_m"])
+    measured += [(x["depth_in_diameters"], (x["mean"] - finest["mean"]) / finest["mean"]) for x in deep
                  if x is not finest]
     flat = lambda pairs: [v for pair in sorted(pairs) for v in pair]     # noqa: E731
     assert flat(BLADE_EXCESS) == pytest.approx(flat(measured), abs=5e-4)

@@ -6,24 +6,28 @@ discs halve in radius, three beds per radius; docs/img/resolution_blade.json and
 docs/img/resolution_blade_rule.json): :data:`BLADE_EXCESS` holds how far the steady blade force lay
 above a resolved estimate, by two estimates: the Richardson limit of the first study's three radii
 at each of its two depths, and the finest mean measured (r = 1.5 mm, 20 diameters) at 0.06 m over
-both studies.  A cut of at least :data:`RESOLVED_DEPTH_IN_DIAMETERS` lay 4-5 % above; one of 10 lay
-13 % above.  The rule's check by radius halving from 15 diameters is not measured yet.
+both studies, and the finest at 0.09 m (30 diameters).  A cut of at least
+:data:`RESOLVED_DEPTH_IN_DIAMETERS` lay 4-7 % above; one of 10 lay 13 % above.  Halving the radius
+from 15 diameters (0.09 m deep) changed the force by 7 %, from 10 diameters by 13 %.
 """
 from __future__ import annotations
 
 import math
 
-# the smallest measured depth at which the blade force lay within 10 % of its resolved estimate (+4-5 %
-# at 15 diameters, +13 % at 10: docs/RESOLUTION.md, section 5); the bench's own ladder agrees (its
+# the smallest measured depth at which the blade force lay within 10 % of its resolved estimate (+4-7 %
+# at 15 diameters, +13 % at 10) and changed by under 10 % as the radius halved (7 % from 15, 13 % from 10:
+# docs/RESOLUTION.md, section 5); the bench's own ladder agrees (its
 # cutting resistance still falls 12 % from 12 to 25 diameters, section 3)
 RESOLVED_DEPTH_IN_DIAMETERS = 15.0
 
 # (cut depth / mean disc diameter [-], excess of the blade force over a resolved estimate [-]):
 # docs/RESOLUTION.md, sections 1 and 5 (2026-12-17, 3 beds per radius); first the departures from
 # the first study's Richardson limits (depths 0.03 and 0.06 m), then those from the finest mean at
-# 0.06 m (225.8 N/m at 20 diameters) of both studies
+# 0.06 m (225.8 N/m at 20 diameters) of both studies, then at 0.09 m from its finest (498.8 N/m at 30
+# diameters; docs/img/resolution_blade_rule15.json)
 BLADE_EXCESS = ((1.875, 0.623), (3.75, 0.194), (3.75, 0.382), (7.5, 0.060), (7.5, 0.144), (15.0, 0.054),
-                (3.75, 0.358), (5.0, 0.265), (7.5, 0.124), (10.0, 0.129), (15.0, 0.036))
+                (3.75, 0.358), (5.0, 0.265), (7.5, 0.124), (10.0, 0.129), (15.0, 0.036),
+                (15.0, 0.070))
 
 
 def error_band(depth_in_diameters: float) -> tuple[float, float] | None:
