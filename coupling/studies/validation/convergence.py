@@ -221,6 +221,30 @@ def blade_rule(ctx: Context) -> dict[str, Measured]:
     return out
 
 
+def ensemble_table(res: dict) -> str:
+    """converge.json as a markdown table: every quantity's ensemble mean with its interval and n at
+    each radius, then the finest pair's relative change, Welch p and verdict."""
+    def num(x):
+        return "-" if x is None else f"{x:.4g}"
+
+    radii = res["radii_m"]
+    lvl = int(round(100 * res.get("level", 0.95)))
+    head = ("| quantity | " + " | ".join(f"r = {1e3 * r:g} mm: mean [{lvl} % CI] (n)" for r in radii)
+            + " | finest pair: change, Welch p | verdict |")
+    rows = [head, "|" + "---|" * (len(radii) + 3)]
+    for name, q in res["quantities"].items():
+        per = {p["disc_radius_m"]: p for p in q["per_radius"]}
+        cells = []
+        for r in radii:
+            p = per.get(r, {})
+            cells.append(f"{num(p.get('mean'))} [{num(p.get('ci95_lo'))}, {num(p.get('ci95_hi'))}] ({p.get('n', 0)})")
+        fp = q.get("finest_pair", {})
+        ch = fp.get("relative_change")
+        pair = f"{'-' if ch is None else f'{100 * ch:+.1f} %'}, p = {num(fp.get('welch_p'))}"
+        rows.append(f"| `{name}` | " + " | ".join(cells) + f" | {pair} | {fp.get('verdict', '-')} |")
+    return "\n".join(rows)
+
+
 COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg"),
                    ("convergence.coarse_graining_friction_angle", "friction_angle_deg", "deg"),
                    ("convergence.coarse_graining_wall_pressure", "lateral_pressure_Pa", "rel"),
