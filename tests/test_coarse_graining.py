@@ -182,10 +182,28 @@ def test_cli_tiny_writes_its_json(taichi_runtime, tmp_path):
     assert res["rule"]["contact_r_half"]["k_n"] == res["rule"]["contact_r"]["k_n"]
 
 
+def test_cli_runs_one_test_with_its_size(taichi_runtime, tmp_path):
+    """--tests picks the tests (the others' quantities are not run and not judged) and --heap-discs
+    sets the heap at r (4x at r/2)."""
+    from coupling.studies.coarse_graining import main
+
+    out = tmp_path / "cg"
+    rc = main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny",
+               "--replicates", "2", "--tests", "repose", "--heap-discs", "16"])
+    res = json.loads((out / "coarse_graining.json").read_text())
+    assert res["tests"] == ["repose"] and set(res["pass"]) == {"repose_deg"} and rc in (0, 1)
+    assert res["quantities"]["lateral_pressure_Pa"]["pass"] is None
+    assert [x["heap"]["n_discs"] for x in res["runs"]["r"]] == [16, 16]
+    assert [x["heap"]["n_discs"] for x in res["runs"]["r_half"]] == [64, 64]
+
+
 @pytest.mark.parametrize("args, key", [
     (["--replicates", "1"], "replicates"),
     (["--size", "huge"], "size"),
     (["--cohesion-exponent", "9"], "cohesion_exponent"),
+    (["--tests", "repose,sieve"], "tests"),
+    (["--heap-discs", "5"], "heap_discs"),
+    (["--box-diameters", "2", "30"], "box_diameters"),
 ])
 def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, key):
     from coupling.studies.coarse_graining import main

@@ -1,5 +1,6 @@
 """``python -m coupling.studies.coarse_graining MATERIAL [--out DIR] [--size tiny|quick]
-[--replicates N] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]``:
+[--replicates N] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]
+[--heap-discs N]``:
 does the bulk response of a material stay the same when its discs are halved by the coarse-graining
 rule (issue 18)?  ``--tests`` runs some of the three tests (the others' quantities are "not run");
 ``--box-diameters`` sets the box bed in diameters of r (a box 20 diameters wide is too narrow for its
@@ -318,7 +319,7 @@ TESTS = ("repose", "shear", "box")
 
 
 def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohesion_exponent=None,
-              tests=TESTS, box_d=None, log=print) -> dict:
+              tests=TESTS, box_d=None, heap_discs=None, log=print) -> dict:
     """Measure every quantity at r and r / 2 on ``replicates`` seeds, write the JSON and figure;
     ``tests`` picks some of :data:`TESTS` (the others' quantities are reported as not run), ``box_d``
     replaces the size's box bed (width, height) in mean diameters of r."""
@@ -326,6 +327,8 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohes
     cfg = dict(SIZES[size])
     if box_d is not None:
         cfg["box_d"] = tuple(float(x) for x in box_d)
+    if heap_discs is not None:
+        cfg["heap_discs"] = int(heap_discs)
     m_r, m_h = variants(mat, cohesion_exponent)
     r = m_r.bed.radius_m
     W, H = cfg["box_d"][0] * 2.0 * r, cfg["box_d"][1] * 2.0 * r
@@ -451,6 +454,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated subset of {', '.join(TESTS)} (default all)")
     p.add_argument("--box-diameters", type=float, nargs=2, metavar=("W", "H"), default=None,
                    help="box bed width and height in mean diameters of r (default the size's)")
+    p.add_argument("--heap-discs", type=int, default=None,
+                   help="discs of the poured heap at r (4x at r/2; default the size's)")
     a = p.parse_args(argv)
     from coupling.core.material import load_material, require_engine_shape
 
@@ -460,6 +465,8 @@ def main(argv: list[str] | None = None) -> int:
         if bad or not tests:
             raise ConfigError([f"tests: {', '.join(bad) or 'none given'} (allowed: a comma-separated subset "
                                f"of {', '.join(TESTS)})"])
+        if a.heap_discs is not None and not 10 <= a.heap_discs <= 20000:
+            raise ConfigError([f"heap_discs: {a.heap_discs} (allowed: 10 to 20000 discs at r)"])
         if a.box_diameters is not None and not all(4.0 <= x <= 400.0 for x in a.box_diameters):
             raise ConfigError([f"box_diameters: {a.box_diameters} (allowed: each in [4, 400] diameters)"])
         validate_args(a.size, a.replicates, a.threads)
@@ -475,7 +482,7 @@ def main(argv: list[str] | None = None) -> int:
     td.init(arch="cpu", precision="f64", cpu_max_num_threads=a.threads)
     try:
         res = run_study(mat, out, size=a.size, replicates=a.replicates, cohesion_exponent=a.cohesion_exponent,
-                        tests=tests, box_d=a.box_diameters)
+                        tests=tests, box_d=a.box_diameters, heap_discs=a.heap_discs)
     except (RuntimeError, td.DEMError) as exc:
         print(f"{p.prog}: a run failed: {exc}", file=sys.stderr)
         return 1
