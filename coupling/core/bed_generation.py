@@ -86,9 +86,8 @@ def lattice(spec: BedSpec) -> tuple[np.ndarray, np.ndarray]:
 def make_law(td, spec: BedSpec, wall: bool = False):
     """The disc-disc law, or with ``wall`` the disc-wall (and disc-bucket) law: the bed's
     ``wall_friction`` and no cohesion (as :meth:`coupling.core.material.MaterialSpec.wall_law`)."""
-    wall_mu = spec.friction if spec.wall_friction is None else spec.wall_friction
     return td.LinearSpringDashpot(k_n=spec.k_n_N_m, restitution=spec.restitution,
-                                  friction=wall_mu if wall else spec.friction,
+                                  friction=spec.disc_wall_friction if wall else spec.friction,
                                   k_t_ratio=spec.k_t_ratio, rolling_friction=spec.rolling_friction,
                                   cohesion_N=0.0 if wall else spec.cohesion_N)
 

@@ -53,6 +53,20 @@ class BedSpec:
     wall_friction: float | None = None   # disc-wall and disc-bucket friction; None: ``friction``
     material: str | None = None  # the materials-library file the contact law came from (bed.material)
 
+    @property
+    def disc_wall_friction(self) -> float:
+        """The friction of disc-wall and disc-bucket contacts: ``wall_friction``, else ``friction``."""
+        return self.friction if self.wall_friction is None else self.wall_friction
+
+    def contact_summary(self) -> dict:
+        """The bed's contact law and particles as the DEM runs them (SI, forces for the whole
+        thickness) and the material they came from (None: the config's dem keys): summary.json."""
+        return dict(material=self.material, k_n_N_m=self.k_n_N_m, restitution=self.restitution,
+                    friction=self.friction, wall_friction=self.disc_wall_friction, k_t_ratio=self.k_t_ratio,
+                    rolling_friction=self.rolling_friction, cohesion_N=self.cohesion_N,
+                    solid_density_kg_m3=self.density_kg_m3, radius_spread=self.radius_spread,
+                    disc_radius_m=self.radius_m, thickness_m=self.thickness_m)
+
     def key(self) -> str:
         """sha256 of the canonical JSON of every field (and the generator version); the fields
         added for bed.material are left out at their defaults, so older beds keep their keys."""

@@ -30,10 +30,6 @@ from mechanism import Pose
 
 log = logging.getLogger("coupling.run")
 
-# a cut shallower than this many mean disc diameters is flagged (issue 18: the bench's 2.5x force
-# drop from r = 30 to 7.5 mm comes from a cut under ten diameters deep; the rule itself is not yet
-# measured, so this is a warning, not a bound)
-
 class CoupledSession:
     """A coupled run of ``cfg`` (its folder ``cfg_dir``) with the mechanism ``model`` (from the
     mapping ``mech_raw``) into ``outputs``."""
@@ -281,7 +277,7 @@ class CoupledSession:
             floor_angle_in_frame_rad=w.geo.floor_angle_in_frame_rad,
             initial_energies_J=(self.model.energies(self.model.initial_state())
                                 if is_physical(self.model) else None),
-            bed_contact=bed_contact_summary(w.spec))
+            bed_contact=w.spec.contact_summary())
 
     def _front_end_summary(self) -> dict:
         """What the front end was: its formulation and how the bucket's attitude was set."""
@@ -318,17 +314,6 @@ class CoupledSession:
                  100 * (s["coupling_overhead_fraction"] or 0.0))
         log.info("payload %.0f kg (fill factor %.2f), peak cutting resistance %.1f kN -> %s",
                  s["final_payload_kg"], s["fill_factor"], s["peak_cutting_resistance_N"] / 1e3, self.outputs.out)
-
-
-def bed_contact_summary(spec) -> dict:
-    """The bed's contact law and particles as the DEM ran them (SI, forces for the whole thickness)
-    and the material they came from (None: the config's dem keys)."""
-    return dict(material=spec.material, k_n_N_m=spec.k_n_N_m, restitution=spec.restitution,
-                friction=spec.friction,
-                wall_friction=spec.friction if spec.wall_friction is None else spec.wall_friction,
-                k_t_ratio=spec.k_t_ratio, rolling_friction=spec.rolling_friction, cohesion_N=spec.cohesion_N,
-                solid_density_kg_m3=spec.density_kg_m3, radius_spread=spec.radius_spread,
-                disc_radius_m=spec.radius_m, thickness_m=spec.thickness_m)
 
 
 def drag_distance(prev: dict | None, row: dict) -> float:
