@@ -23,3 +23,8 @@ targets:
   bulk_density_kg_m3: {value: 1705.0, tolerance: 51.1, range: [1510, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: earth, dry packed, loose 1510 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 4.4e7, tolerance: 2.4e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): medium clay E_s 15-50 MPa"}
 calibrated: {}
+search:                           # python -m coupling.calibrate common_earth --search
+  parameters: {friction: [0.4, 1.2], rolling_friction: [0.1, 0.6], cohesion_N: [0.0, 300.0]}
+  trials: 16
+  rounds: 3
+  verify_seeds: [1, 2]

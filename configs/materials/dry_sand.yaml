@@ -26,3 +26,8 @@ calibrated: {}
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
   compression_stresses_Pa: [2000.0, 20000.0]
+search:                           # python -m coupling.calibrate dry_sand --search (docs/CALIBRATION.md)
+  parameters: {friction: [0.3, 1.0], rolling_friction: [0.05, 0.5]}
+  trials: 12
+  rounds: 3
+  verify_seeds: [1, 2]

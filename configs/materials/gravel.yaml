@@ -23,3 +23,8 @@ targets:
   bulk_density_kg_m3: {value: 1600.0, tolerance: 48.0, range: [1510, 1690], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: gravel, dry, loose 1510 / bank 1690 (approximate)"}
   bulk_stiffness_Pa: {value: 1.35e8, tolerance: 6.6e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand and gravel E_s 50-150 MPa"}
 calibrated: {}
+search:                           # python -m coupling.calibrate gravel --search (discs; clumps for angular gravel)
+  parameters: {friction: [0.4, 1.2], rolling_friction: [0.1, 0.6]}
+  trials: 12
+  rounds: 3
+  verify_seeds: [1, 2]

@@ -23,3 +23,8 @@ targets:
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
 calibrated: {}
+search:                           # python -m coupling.calibrate moist_sand --search
+  parameters: {friction: [0.3, 1.0], rolling_friction: [0.1, 0.6], cohesion_N: [0.0, 200.0]}
+  trials: 16
+  rounds: 3
+  verify_seeds: [1, 2]

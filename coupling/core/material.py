@@ -22,9 +22,11 @@ Sections:
   restitution are dimensionless and do not scale.  :meth:`MaterialSpec.contact_at` applies it.
 - ``targets``: what the calibration should reach, each ``{value, tolerance, source}`` in the units of
   its key name; pass = |measured - value| <= tolerance.
-- ``calibrated``: values measured by ``python -m coupling.calibrate`` (copied in by hand, never
-  invented); ``null`` until measured.
+- ``calibrated``: values measured by ``python -m coupling.calibrate`` (the search writes them into
+  the calibrated copy of the file it writes; never invented); ``null`` until measured.
 - ``tests``: settings of the calibration tests (normal stresses of the shear box, compression steps).
+- ``search``: the calibration search (:class:`SearchSection`): the contact keys searched and their
+  bounds, the targets fitted, the design's size and seed, the refit rounds and the verification beds.
 
 :func:`load_material` takes a path or a bare name (``common_earth`` -> configs/materials/common_earth.yaml).
 """
@@ -203,6 +205,50 @@ class TestsSection(_Section):
         return self
 
 
+SEARCHABLE = ("friction", "wall_friction", "rolling_friction", "cohesion_N", "k_n_N_m", "restitution", "k_t_ratio")
+# bulk density is met in closed form (solid_density_kg_m3 = target / area fraction), never searched
+FITTABLE = tuple(k for k in TARGET_KEYS if k != "bulk_density_kg_m3")
+
+
+class SearchSection(_Section):
+    """The calibration search (``python -m coupling.calibrate NAME --search``, issue 15 item 4;
+    docs/CALIBRATION.md): a Latin-hypercube design over ``parameters``, a quadratic response surface
+    per target fitted to the trials, its weighted misfit minimised, the choice verified on
+    ``verify_seeds`` beds, repeated up to ``rounds`` times."""
+    parameters: dict[str, tuple[float, float]] = Field(
+        default_factory=dict,
+        description=f"contact key -> [low, high] searched (keys: {', '.join(SEARCHABLE)})")
+    fit: tuple[str, ...] = Field((), description="target keys the search fits (default: every target set "
+                                                 "but the bulk density, which the solid density meets)")
+    trials: int = Field(12, ge=3, le=500, description="trials of the Latin-hypercube design")
+    rounds: int = Field(3, ge=1, le=20, description="most refit-and-verify rounds after the design")
+    seed: int = Field(0, ge=0, description="seed of the design")
+    verify_seeds: tuple[int, ...] = Field((1, 2), min_length=1, max_length=16,
+                                          description="bed seeds of each verification")
+
+    @model_validator(mode="after")
+    def _check(self):
+        for k, (lo, hi) in self.parameters.items():
+            if k not in SEARCHABLE:
+                raise ValueError(f"parameters.{k}: not a searchable contact key (allowed: {', '.join(SEARCHABLE)}; "
+                                 "solid_density_kg_m3 follows from the bulk density target)")
+            if not lo < hi:
+                raise ValueError(f"parameters.{k}: need low < high (got [{lo}, {hi}])")
+            for v in (lo, hi):
+                try:
+                    ContactSection(**{k: v})
+                except ValidationError as exc:
+                    msg = exc.errors()[0]["msg"]
+                    raise ValueError(f"parameters.{k}: bound {v} is outside contact.{k}'s range ({msg})") from None
+        for k in self.fit:
+            if k not in FITTABLE:
+                raise ValueError(f"fit: {k!r} cannot be fitted (allowed: {', '.join(FITTABLE)}; "
+                                 "bulk_density_kg_m3 is met by the solid density)")
+        if len(set(self.fit)) != len(self.fit):
+            raise ValueError(f"fit: a key is named twice ({list(self.fit)})")
+        return self
+
+
 class MaterialSpec(_Section):
     name: str = Field(min_length=1, max_length=60, pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = ""
@@ -213,6 +259,21 @@ class MaterialSpec(_Section):
     targets: TargetsSection = TargetsSection()
     calibrated: CalibratedSection = CalibratedSection()
     tests: TestsSection = TestsSection()
+    search: SearchSection = SearchSection()
+
+    @model_validator(mode="after")
+    def _search_targets(self):
+        for k in self.search.fit:
+            if getattr(self.targets, k) is None:
+                raise ValueError(f"search.fit: {k!r} has no target (set targets.{k})")
+        return self
+
+    def search_fit_keys(self) -> tuple[str, ...]:
+        """The targets the calibration search fits: ``search.fit``, or every target set but the
+        bulk density (met by the solid density) and the bulk stiffness (k_n, when searched, names it)."""
+        if self.search.fit:
+            return self.search.fit
+        return tuple(k for k in FITTABLE if k != "bulk_stiffness_Pa" and getattr(self.targets, k) is not None)
 
     @model_validator(mode="before")
     @classmethod

@@ -76,3 +76,36 @@ def density_figure(pos, rad, dens: dict, path: Path) -> str:
     return plotting.packing_figure(pos, rad, dens["window_m"],
                                    f"settled bed: area fraction {dens['area_fraction']:.3f}, "
                                    f"bulk density {dens['bulk_density_kg_m3']:.0f} kg/m^3", path, size=(6, 4.5))
+
+
+def search_figure(result: dict, path: Path) -> str:
+    """The calibration search: per fitted target, every trial's measured value against each searched
+    parameter (design points, verification means with their 95 % intervals, the target band)."""
+    names = list(result["parameters"])
+    keys = list(result["fit"])
+    fig, ax = plotting.new(len(keys), len(names), size=(3.6 * len(names), 2.6 * len(keys)))
+    trials = result["trials"]
+    for i, key in enumerate(keys):
+        t = result["targets"][key]
+        for j, name in enumerate(names):
+            a = ax[i, j]
+            for role, style in (("design", dict(c="0.5", marker="o", ls="none", ms=4)),):
+                xs = [r["params"][name] for r in trials if r["role"] == role]
+                ys = [r["measured"][key] for r in trials if r["role"] == role]
+                a.plot(xs, ys, label="design trials", **style)
+            for rnd in result["rounds"]:
+                v = rnd["verified"][key]
+                if v["mean"] is None:
+                    continue
+                lo, hi = v["ci95"] if v["ci95"] else (v["mean"], v["mean"])
+                a.errorbar([rnd["params"][name]], [v["mean"]], yerr=[[v["mean"] - lo], [hi - v["mean"]]],
+                           fmt="s", c="tab:red" if rnd is result["rounds"][-1] else "tab:orange", ms=5,
+                           capsize=3, label=f"verified, round {rnd['round']}")
+            a.axhspan(t["value"] - t["tolerance"], t["value"] + t["tolerance"], color="tab:green", alpha=0.15,
+                      label="target +- tolerance")
+            a.set_xlabel(name)
+            if j == 0:
+                a.set_ylabel(key)
+            if i == 0 and j == 0:
+                a.legend(fontsize=7)
+    return plotting.save(fig, path)

@@ -57,11 +57,19 @@ def _series(d: dict) -> dict:
     return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in d.items() if k not in ("pos", "rad")}
 
 
-def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print) -> dict:
-    """Run every test on ``mat``, write figures, per-test JSON and ``calibration.json`` into ``out``."""
+def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print,
+                    seeds: tuple[int, ...] | None = None) -> dict:
+    """Run every test on ``mat``, write figures, per-test JSON and ``calibration.json`` into ``out``.
+
+    ``seeds`` replaces the size's bed seeds (the first one seeds the shear box and the density bed):
+    the calibration search verifies its choice on independent beds this way."""
     from coupling.studies.calibration import compression, density, plots, repose, shear
 
-    cfg = SIZES[size]
+    cfg = dict(SIZES[size])
+    if seeds is not None:
+        if not seeds or any(int(k) < 0 for k in seeds):
+            raise ValueError(f"seeds: need one or more non-negative integers (got {seeds!r})")
+        cfg["seeds"] = tuple(int(k) for k in seeds)
     d = 2.0 * mat.bed.radius_m
     out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
@@ -137,7 +145,7 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
         targets[k] = None if t is None else t.model_dump()
         passes[k] = None if t is None else bool(t.passes(measured[k]))
     result = {
-        "material": mat.name, "size": size, **{k: _finite(v) for k, v in measured.items()},
+        "material": mat.name, "size": size, "seeds": list(cfg["seeds"]), **{k: _finite(v) for k, v in measured.items()},
         "repose_lifted_cylinder_deg": _finite(summary["lifted_cylinder"]["mean_deg"]),
         "repose_left_deg": _finite(summary["poured_heap"]["left_deg"]),
         "repose_right_deg": _finite(summary["poured_heap"]["right_deg"]),

@@ -1,0 +1,484 @@
+"""The calibration search (issue 15, item 4): find the contact micro-parameters that meet a material's
+targets, and say how much each target depends on each parameter.
+
+``python -m coupling.calibrate NAME --search`` runs it (docs/CALIBRATION.md, "The search"):
+
+1. **Design.** A Latin hypercube (``scipy.stats.qmc.LatinHypercube``) of ``search.trials`` points over
+   the box of ``search.parameters`` (contact keys and their bounds).  Every trial is one calibration
+   (``python -m coupling.calibrate TRIAL.yaml --seed 1``) run as a child process in a Dask task on the
+   sweeps' cluster (:func:`coupling.studies.sweep.start_client`), all on one bed seed, so that the
+   trials differ by their parameters and not by their beds (common random numbers).
+2. **Fit.** A response surface per target, quadratic in the parameters scaled to [0, 1] (a linear
+   one while there are fewer trials than quadratic terms), by least squares; its residual standard
+   deviation is the fit's error.
+3. **Choose.** ``scipy.optimize.minimize`` (L-BFGS-B in the box, started from the best trials and the
+   centre) of the misfit sum_k ((y_k(x) - target_k) / tolerance_k)^2 over the fitted targets.  The
+   bulk density is not searched: the solid density becomes target / predicted area fraction
+   (rho_bulk = phi_2D rho_s, docs/CALIBRATION.md), and cohesion_N scales with it so that the heaps'
+   cohesion-to-weight ratio (the Bond number) stays as searched.
+4. **Verify.** The choice is calibrated again on the ``search.verify_seeds`` beds; the measured values
+   are the means over those beds, each with its spread.  When every target passes on the means the
+   search ends; otherwise the verification runs join the trials and the surface is refitted
+   (up to ``search.rounds`` times).
+
+Sensitivities: the gradient of each fitted surface at the choice, per unit of each parameter and
+over the parameter's searched range, and the standardised coefficients of a linear regression over
+the whole design (the share of a target's spread over the design that each parameter explains).
+
+Outputs in DIR: ``trials/NNN_*/`` (each trial's material file, calibration and log), ``search.json``,
+``search.png``, and ``NAME.yaml``: the material with the chosen parameters and a ``calibrated``
+section holding the verified means.  A rerun with the same ``--out`` reuses every finished trial.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import yaml
+
+from coupling.core.material import TARGET_KEYS, MaterialSpec, with_contact
+from coupling.io.files import atomic_write_json, atomic_write_text
+
+DESIGN_SEED_BED = 1     # bed seed of every design trial (common random numbers across the design)
+
+
+# ---------------------------------------------------------------- design and response surfaces
+def latin_hypercube(bounds: dict[str, tuple[float, float]], n: int, seed: int) -> list[dict[str, float]]:
+    """``n`` points of a Latin hypercube over the box ``bounds`` (scipy.stats.qmc, optimised for
+    low centred discrepancy), as dicts of parameter values in their own units."""
+    from scipy.stats import qmc
+
+    names = list(bounds)
+    u = qmc.LatinHypercube(d=len(names), seed=seed, optimization="random-cd").random(n)
+    lo = np.array([bounds[k][0] for k in names])
+    hi = np.array([bounds[k][1] for k in names])
+    x = qmc.scale(u, lo, hi)
+    return [{k: float(v) for k, v in zip(names, row)} for row in x]
+
+
+def to_unit(params: dict[str, float], bounds: dict[str, tuple[float, float]]) -> np.ndarray:
+    """Parameters scaled to [0, 1] over their searched range: u = (p - lo) / (hi - lo)."""
+    return np.array([(params[k] - lo) / (hi - lo) for k, (lo, hi) in bounds.items()])
+
+
+def from_unit(u: np.ndarray, bounds: dict[str, tuple[float, float]]) -> dict[str, float]:
+    return {k: float(lo + ui * (hi - lo)) for ui, (k, (lo, hi)) in zip(u, bounds.items())}
+
+
+def _features(u: np.ndarray, quadratic: bool) -> np.ndarray:
+    """Rows [1, u_i, (u_i u_j for i <= j)] of a quadratic (or linear) response surface."""
+    u = np.atleast_2d(u)
+    cols = [np.ones(len(u))] + [u[:, i] for i in range(u.shape[1])]
+    if quadratic:
+        p = u.shape[1]
+        cols += [u[:, i] * u[:, j] for i in range(p) for j in range(i, p)]
+    return np.column_stack(cols)
+
+
+def n_quadratic_terms(p: int) -> int:
+    """(p + 1)(p + 2) / 2 coefficients of a full quadratic in p variables."""
+    return (p + 1) * (p + 2) // 2
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A least-squares response surface y(u) of one target over the scaled parameters u in [0, 1]^p."""
+    coef: np.ndarray
+    quadratic: bool
+    residual_std: float     # sqrt(SSR / (n - terms)) in the target's units; NaN with no spare points
+    r2: float
+    n: int
+
+    @classmethod
+    def fit(cls, u: np.ndarray, y: np.ndarray) -> "Surface":
+        u, y = np.atleast_2d(np.asarray(u, float)), np.asarray(y, float)
+        n, p = u.shape
+        quadratic = n >= n_quadratic_terms(p) + 1     # one spare point at least for the error
+        X = _features(u, quadratic)
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+        res = y - X @ coef
+        dof = n - X.shape[1]
+        ss_tot = float(np.sum((y - y.mean()) ** 2))
+        return cls(coef=coef, quadratic=quadratic,
+                   residual_std=float(np.sqrt(res @ res / dof)) if dof > 0 else float("nan"),
+                   r2=1.0 - float(res @ res) / ss_tot if ss_tot > 0 else float("nan"), n=n)
+
+    def __call__(self, u: np.ndarray) -> float:
+        return float((_features(np.asarray(u, float), self.quadratic) @ self.coef)[0])
+
+    def gradient(self, u: np.ndarray) -> np.ndarray:
+        """dy/du at ``u`` (target units per unit of the scaled parameter), analytic."""
+        u = np.asarray(u, float)
+        p = len(u)
+        g = self.coef[1:1 + p].copy()
+        if self.quadratic:
+            k = 1 + p
+            for i in range(p):
+                for j in range(i, p):
+                    c = self.coef[k]
+                    if i == j:
+                        g[i] += 2.0 * c * u[i]
+                    else:
+                        g[i] += c * u[j]
+                        g[j] += c * u[i]
+                    k += 1
+        return g
+
+
+def misfit(pred: dict[str, float], targets: dict[str, tuple[float, float]]) -> float:
+    """sum_k ((y_k - value_k) / tolerance_k)^2 over the fitted targets [-]; a zero tolerance counts
+    as 1 % of the value (or 1 unit at a zero value)."""
+    total = 0.0
+    for k, (value, tol) in targets.items():
+        scale = tol if tol > 0 else max(abs(value) * 0.01, 1.0)
+        total += ((pred[k] - value) / scale) ** 2
+    return total
+
+
+def choose(surfaces: dict[str, Surface], targets: dict[str, tuple[float, float]],
+           starts: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """The scaled point in [0, 1]^p that minimises the surfaces' misfit (scipy.optimize.minimize,
+    L-BFGS-B with the analytic gradient, from each start; the best end wins)."""
+    from scipy.optimize import minimize
+
+    keys = list(targets)
+
+    def f(u):
+        pred = {k: surfaces[k](u) for k in keys}
+        val = misfit(pred, targets)
+        grad = np.zeros_like(u)
+        for k in keys:
+            value, tol = targets[k]
+            scale = tol if tol > 0 else max(abs(value) * 0.01, 1.0)
+            grad += 2.0 * (pred[k] - value) / scale ** 2 * surfaces[k].gradient(u)
+        return val, grad
+
+    best_u, best_f = None, math.inf
+    p = len(starts[0])
+    for u0 in starts:
+        r = minimize(f, np.clip(u0, 0.0, 1.0), jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * p)
+        if r.fun < best_f:
+            best_u, best_f = np.asarray(r.x, float), float(r.fun)
+    return best_u, best_f
+
+
+def linear_standardised(u: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Standardised coefficients beta_i = b_i std(u_i) / std(y) of the linear regression of y on u
+    over the design (dimensionless; their squares sum to about R^2 for a near-orthogonal design)."""
+    u, y = np.atleast_2d(np.asarray(u, float)), np.asarray(y, float)
+    X = _features(u, quadratic=False)
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    sy = float(np.std(y))
+    return coef[1:] * np.std(u, axis=0) / sy if sy > 0 else np.full(u.shape[1], np.nan)
+
+
+def sensitivities(surfaces: dict[str, Surface], u_opt: np.ndarray, bounds: dict[str, tuple[float, float]],
+                  u_all: np.ndarray, y_all: dict[str, np.ndarray]) -> dict:
+    """Per target and parameter: dy/dp at the choice (target units per parameter unit), the change
+    of y across the parameter's searched range at the choice (dy/du), and the standardised linear
+    coefficient over the design."""
+    out = {}
+    names = list(bounds)
+    for key, s in surfaces.items():
+        g = s.gradient(u_opt)
+        beta = linear_standardised(u_all, y_all[key])
+        out[key] = {name: {"per_unit": float(g[i] / (bounds[name][1] - bounds[name][0])),
+                           "over_range": float(g[i]),
+                           "standardised": float(beta[i])}
+                    for i, name in enumerate(names)}
+    return out
+
+
+# ---------------------------------------------------------------- trials
+def trial_material(mat: MaterialSpec, params: dict[str, float], solid_density_kg_m3: float | None = None,
+                   tag: str = "") -> MaterialSpec:
+    """``mat`` with the searched contact parameters (and the solid density) replaced; its search
+    section dropped (a trial does not search)."""
+    changes = dict(params)
+    if solid_density_kg_m3 is not None:
+        changes["solid_density_kg_m3"] = float(solid_density_kg_m3)
+    m = with_contact(mat, **changes)
+    raw = m.model_dump(mode="json", exclude_none=True)
+    raw.pop("search", None)
+    raw["name"] = f"{mat.name}{tag}"
+    return MaterialSpec.model_validate(raw)
+
+
+def material_yaml(mat: MaterialSpec, header: str = "") -> str:
+    raw = mat.model_dump(mode="json", exclude_none=True)
+    body = yaml.safe_dump(raw, sort_keys=False, default_flow_style=None, width=110)
+    return "".join(f"# {line}\n" for line in header.splitlines()) + body
+
+
+def _run_trial_task(task: dict) -> dict:
+    """Dask task: one calibration as a child process (``python -m coupling.calibrate``), so that every
+    trial has its own Taichi runtime; returns how it ended."""
+    from coupling.studies.procs import child_env, run_child
+    from coupling.studies.sweep import _kill_children_at_exit
+
+    _kill_children_at_exit()
+    argv = [sys.executable, "-m", "coupling.calibrate", task["material_path"], "--out", task["out"],
+            "--size", task["size"], "--threads", "1", "--seeds", *map(str, task["seeds"])]
+    res = run_child(argv, log_path=Path(task["out"]) / "calibrate.log", timeout_s=task["timeout_s"],
+                    env=child_env(1), cwd=task["cwd"])
+    return {"returncode": res.returncode, "wall_s": res.wall_time_s, "error": res.error()}
+
+
+def _finished(out: Path, mat: MaterialSpec) -> dict | None:
+    """The calibration.json in ``out`` when it was made from exactly ``mat``, else None."""
+    try:
+        res = json.loads((out / "calibration.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return res if res.get("material_spec") == mat.model_dump(mode="json") else None
+
+
+MEASURED = TARGET_KEYS + ("area_fraction",)
+
+
+def measured_of(cal: dict) -> dict[str, float]:
+    """The numbers of one calibration.json that the search uses (NaN where not measured)."""
+    return {k: (float(cal[k]) if cal.get(k) is not None else float("nan")) for k in MEASURED}
+
+
+class Runner:
+    """Runs batches of calibrations in parallel on a Dask cluster (started on first use)."""
+
+    def __init__(self, out: Path, *, size: str, workers: int, scheduler: str | None, timeout_s: float,
+                 log: Callable[[str], None]):
+        self.out, self.size, self.workers, self.scheduler = out, size, workers, scheduler
+        self.timeout_s, self.log = timeout_s, log
+        self.client = self.cluster = None
+        self.n_run = 0
+
+    def _client(self):
+        if self.client is None:
+            from coupling.studies.sweep import KillRunsOnClose, start_client
+
+            self.client, self.cluster = start_client(self.scheduler, self.workers)
+            self.client.register_plugin(KillRunsOnClose())
+        return self.client
+
+    def run(self, jobs: list[tuple[str, MaterialSpec, tuple[int, ...]]]) -> dict[str, dict | None]:
+        """Calibrate every (name, material, seeds); returns name -> calibration.json (None: failed,
+        with its reason logged).  Finished ones in ``out/trials/NAME`` are read, not rerun."""
+        import os
+
+        results: dict[str, dict | None] = {}
+        todo = {}
+        for name, mat, seeds in jobs:
+            d = self.out / "trials" / name
+            done = _finished(d, mat)
+            if done is not None and done.get("seeds") == list(seeds):
+                results[name] = done
+                continue
+            d.mkdir(parents=True, exist_ok=True)
+            path = d / "material.yaml"
+            atomic_write_text(path, material_yaml(mat, f"trial {name} of the calibration search"))
+            todo[name] = (d, mat, seeds, path)
+        if not todo:
+            return results
+        from distributed import as_completed
+
+        client = self._client()
+        futs = {}
+        for name, (d, mat, seeds, path) in todo.items():
+            task = dict(material_path=str(path.resolve()), out=str(d.resolve()), size=self.size,
+                        seeds=list(seeds), timeout_s=self.timeout_s, cwd=os.getcwd())
+            futs[client.submit(_run_trial_task, task, key=f"calibrate-{self.out.name}-{name}", pure=False)] = name
+        for fut in as_completed(list(futs)):
+            name = futs[fut]
+            d, mat = todo[name][0], todo[name][1]
+            try:
+                how = fut.result()
+            except Exception as exc:  # a worker that died
+                how = {"returncode": None, "wall_s": float("nan"), "error": f"{type(exc).__name__}: {exc}"}
+            cal = _finished(d, mat)
+            self.n_run += 1
+            if cal is None:
+                self.log(f"calibrate --search: trial {name} FAILED ({how['error'] or 'no calibration.json'}); "
+                         f"excluded (log: {d / 'calibrate.log'})")
+            else:
+                m = measured_of(cal)
+                self.log(f"calibrate --search: trial {name} done in {how['wall_s']:.0f} s: " + ", ".join(
+                    f"{k} {m[k]:.4g}" for k in ("repose_deg", "friction_angle_deg", "area_fraction")))
+            results[name] = cal
+        return results
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+# ---------------------------------------------------------------- the search
+def _fmt(params: dict[str, float]) -> str:
+    return ", ".join(f"{k} {v:.4g}" for k, v in params.items())
+
+
+def _stats(values: list[float]) -> dict:
+    """Mean, sample standard deviation and a 95 % t interval of the verification beds' values."""
+    from scipy import stats
+
+    v = np.array([x for x in values if math.isfinite(x)], float)
+    n = len(v)
+    if n == 0:
+        return {"mean": None, "std": None, "ci95": None, "n": 0, "values": list(map(float, values))}
+    m = float(v.mean())
+    sd = float(v.std(ddof=1)) if n > 1 else float("nan")
+    half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else float("nan")
+    return {"mean": m, "std": sd if n > 1 else None, "ci95": [m - half, m + half] if n > 1 else None,
+            "n": n, "values": [float(x) for x in values]}
+
+
+def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: int = 2,
+               scheduler: str | None = None, timeout_s: float = 3600.0, log=print,
+               runner: Runner | None = None) -> dict:
+    """The whole search on ``mat`` (its ``search`` section); writes ``out/search.json``, ``search.png``
+    and ``out/NAME.yaml`` (the calibrated material).  Returns search.json's contents."""
+    from coupling.studies.calibration import plots
+
+    s = mat.search
+    if not s.parameters:
+        raise ValueError("search.parameters: empty; name the contact keys to search and their bounds "
+                         "(docs/CALIBRATION.md, The search)")
+    bounds = {k: (float(lo), float(hi)) for k, (lo, hi) in s.parameters.items()}
+    fit_keys = mat.search_fit_keys()
+    if not fit_keys:
+        raise ValueError("search.fit: no target to fit (set targets, or search.fit)")
+    targets = {k: (getattr(mat.targets, k).value, getattr(mat.targets, k).tolerance) for k in fit_keys}
+    dens_t = mat.targets.bulk_density_kg_m3
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    runner = runner or Runner(out, size=size, workers=workers, scheduler=scheduler, timeout_s=timeout_s, log=log)
+    rows: list[dict] = []       # every finished calibration: params, seeds, measured, role
+    try:
+        design = latin_hypercube(bounds, s.trials, s.seed)
+        log(f"calibrate --search: {mat.name}: {s.trials} design trials over {', '.join(bounds)}; fitting "
+            f"{', '.join(fit_keys)}; up to {s.rounds} verification rounds on beds {list(s.verify_seeds)}")
+        jobs = [(f"{i:03d}_design", trial_material(mat, p, tag=f"_trial{i:03d}"), (DESIGN_SEED_BED,))
+                for i, p in enumerate(design)]
+        res = runner.run(jobs)
+        for (name, _, seeds), p in zip(jobs, design):
+            if res.get(name) is not None:
+                rows.append({"name": name, "role": "design", "params": p, "seeds": list(seeds),
+                             "measured": measured_of(res[name])})
+        rounds = []
+        choice = None
+        for rnd in range(1, s.rounds + 1):
+            keys_needed = list(fit_keys) + ["area_fraction"]
+            usable = [r for r in rows if all(math.isfinite(r["measured"][k]) for k in keys_needed)]
+            if len(usable) < len(bounds) + 2:
+                raise RuntimeError(f"only {len(usable)} trials measured every fitted target "
+                                   f"({', '.join(keys_needed)}); a fit needs {len(bounds) + 2}: see the "
+                                   f"trials' logs in {out / 'trials'}")
+            U = np.array([to_unit(r["params"], bounds) for r in usable])
+            Y = {k: np.array([r["measured"][k] for r in usable]) for k in keys_needed}
+            surfaces = {k: Surface.fit(U, Y[k]) for k in keys_needed}
+            order = np.argsort([misfit({k: r["measured"][k] for k in fit_keys}, targets) for r in usable])
+            starts = [U[i] for i in order[:3]] + [np.full(len(bounds), 0.5)]
+            u_opt, f_opt = choose({k: surfaces[k] for k in fit_keys}, targets, starts)
+            params = from_unit(u_opt, bounds)
+            pred = {k: surfaces[k](u_opt) for k in keys_needed}
+            # bulk density in closed form: rho_bulk = phi_2D rho_s (docs/CALIBRATION.md), so rho_s =
+            # target / phi at the choice; cohesion_N [N per m] scales with it (the same Bond number)
+            rho_s = mat.contact.solid_density_kg_m3
+            if dens_t is not None and pred["area_fraction"] > 0:
+                rho_s = dens_t.value / pred["area_fraction"]
+            coh = params.get("cohesion_N", mat.contact.cohesion_N)
+            scale = rho_s / mat.contact.solid_density_kg_m3
+            chosen = dict(params, cohesion_N=coh * scale) if coh > 0 else dict(params)
+            log(f"calibrate --search: round {rnd}: surfaces from {len(usable)} trials choose {_fmt(chosen)}, "
+                f"solid density {rho_s:.0f} kg/m^3 (predicted misfit {f_opt:.3g}); verifying on beds "
+                f"{list(s.verify_seeds)}")
+            vname = f"{100 + rnd:03d}_verify"
+            vmat = trial_material(mat, chosen, rho_s, tag=f"_verify{rnd}")
+            vjobs = [(f"{vname}_seed{k}", vmat, (k,)) for k in s.verify_seeds]
+            vres = runner.run(vjobs)
+            got = [(n, vres[n]) for n, _, _ in vjobs if vres.get(n) is not None]
+            measured = {k: _stats([measured_of(c)[k] for _, c in got]) for k in MEASURED}
+            passes = {}
+            for k in TARGET_KEYS:
+                t = getattr(mat.targets, k)
+                passes[k] = None if t is None else bool(t.passes(measured[k]["mean"]))
+            rounds.append({"round": rnd, "trials_fitted": len(usable), "params": chosen,
+                           "solid_density_kg_m3": rho_s, "predicted": pred, "predicted_misfit": f_opt,
+                           "surfaces": {k: {"quadratic": v.quadratic, "residual_std": v.residual_std,
+                                            "r2": v.r2, "n": v.n} for k, v in surfaces.items()},
+                           "verified": measured, "pass": passes,
+                           "verified_runs": [n for n, _ in got],
+                           "sensitivity": sensitivities({k: surfaces[k] for k in keys_needed}, u_opt, bounds,
+                                                        U, Y)})
+            choice = (vmat, measured, passes, rnd)
+            # the verification runs sit at params' scaled point; with another solid density, the
+            # density's area fraction and the angles are the same functions of the searched keys
+            for n, c in got:
+                rows.append({"name": n, "role": f"verify {rnd}", "params": params, "seeds": c.get("seeds"),
+                             "measured": measured_of(c)})
+            verdict = ", ".join(f"{k} {measured[k]['mean']:.4g} {'pass' if ok else 'FAIL'}"
+                                for k, ok in passes.items() if ok is not None and measured[k]["mean"] is not None)
+            log(f"calibrate --search: round {rnd} verified on {len(got)} beds: {verdict}")
+            if got and all(ok for ok in passes.values() if ok is not None):
+                break
+    finally:
+        if runner is not None:
+            runner.close()
+    vmat, measured, passes, rnd = choice
+    from coupling.core.material import replace_section
+
+    calibrated = {k: measured[k]["mean"] for k in TARGET_KEYS if measured[k]["mean"] is not None}
+    seeds = " ".join(map(str, s.verify_seeds))
+    calibrated["measured_by"] = (f"python -m coupling.calibrate {mat.name} --search (size {size}), "
+                                 f"round {rnd}: means over beds {seeds}")
+    final = replace_section(vmat, "calibrated", **calibrated)
+    raw = final.model_dump(mode="json", exclude_none=True)
+    raw["name"] = mat.name
+    raw["search"] = mat.search.model_dump(mode="json")
+    final = MaterialSpec.model_validate(raw)
+    header = (f"{mat.name}: calibrated by python -m coupling.calibrate {mat.name} --search (size {size}); "
+              f"see search.json.\nEvery target's pass flag: " +
+              ", ".join(f"{k} {'pass' if v else 'FAIL'}" for k, v in passes.items() if v is not None))
+    atomic_write_text(out / f"{mat.name}.yaml", material_yaml(final, header))
+    result = {
+        "material": mat.name, "size": size, "parameters": {k: list(v) for k, v in bounds.items()},
+        "fit": list(fit_keys), "targets": {k: {"value": v, "tolerance": t} for k, (v, t) in targets.items()},
+        "design": {"kind": "Latin hypercube (scipy.stats.qmc, random-cd)", "trials": s.trials, "seed": s.seed,
+                   "bed_seed": DESIGN_SEED_BED},
+        "surface": "least-squares quadratic in the parameters scaled to [0, 1] (linear with too few trials)",
+        "optimiser": "scipy.optimize.minimize L-BFGS-B on sum ((y - target) / tolerance)^2",
+        "chosen": {**{k: getattr(final.contact, k) for k in bounds},
+                   "solid_density_kg_m3": final.contact.solid_density_kg_m3,
+                   "cohesion_N": final.contact.cohesion_N},
+        "measured": measured, "pass": passes, "all_pass": all(v for v in passes.values() if v is not None),
+        "rounds": rounds, "trials": rows, "n_calibrations_run": runner.n_run,
+        "calibrated_material": f"{mat.name}.yaml", "wall_s": time.perf_counter() - t0,
+    }
+    # the stiffness in closed form (not searched: k_n sets the time step, dt ~ sqrt(m / k_n)): a
+    # linear contact law gives the same packing with every force scaled, so M ~ k_n at a fixed
+    # overlap per radius [Pa per N/m]; the k_n that would meet the target, for the record
+    st, M = mat.targets.bulk_stiffness_Pa, measured["bulk_stiffness_Pa"]["mean"]
+    result["k_n_for_bulk_stiffness_target_N_m"] = (
+        final.contact.k_n_N_m * st.value / M if st is not None and M is not None and M > 0 else None)
+    result["figure"] = Path(plots.search_figure(result, out / "search.png")).name
+    atomic_write_json(out / "search.json", _clean(result))
+    return result
+
+
+def _clean(o):
+    """JSON-safe: NaN and inf as null, numpy numbers as floats."""
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    if isinstance(o, np.integer):
+        return int(o)
+    return o
