@@ -356,3 +356,93 @@ convergence.blade_rule_shallow:
   value: 0.10
   unit: "-"
   why_tolerance: "issue 18: the blade fails the rule's 10 % check below the rule's depth-to-diameter ratio"
+calibration.dry_sand_repose:
+  source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate dry_sand --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/dry_sand.yaml, targets.repose_deg: the middle of the range)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.dry_sand_friction_angle:
+  source: "issue 15, Must show: the calibrated shear-box peak friction angle within 2 deg of its target, measured by `python -m coupling.calibrate dry_sand --search` on its verification beds; the target is the standard geotechnical range of drained friction angles for the material (configs/materials/dry_sand.yaml, targets.friction_angle_deg, with its citation)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.dry_sand_bulk_density:
+  source: "issue 15, Must show: the calibrated bulk density within 3 % of its target, measured by `python -m coupling.calibrate dry_sand --search` on its verification beds; the target is the Caterpillar Performance Handbook's loose-to-bank weights of the material (configs/materials/dry_sand.yaml, targets.bulk_density_kg_m3: the middle of the range)"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
+calibration.moist_sand_repose:
+  source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate moist_sand --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/moist_sand.yaml, targets.repose_deg: the middle of the range)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.moist_sand_friction_angle:
+  source: "issue 15, Must show: the calibrated shear-box peak friction angle within 2 deg of its target, measured by `python -m coupling.calibrate moist_sand --search` on its verification beds; the target is the standard geotechnical range of drained friction angles for the material (configs/materials/moist_sand.yaml, targets.friction_angle_deg, with its citation)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.moist_sand_bulk_density:
+  source: "issue 15, Must show: the calibrated bulk density within 3 % of its target, measured by `python -m coupling.calibrate moist_sand --search` on its verification beds; the target is the Caterpillar Performance Handbook's loose-to-bank weights of the material (configs/materials/moist_sand.yaml, targets.bulk_density_kg_m3: the middle of the range)"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
+calibration.common_earth_repose:
+  source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate common_earth --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/common_earth.yaml, targets.repose_deg: the middle of the range)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.common_earth_friction_angle:
+  source: "issue 15, Must show: the calibrated shear-box peak friction angle within 2 deg of its target, measured by `python -m coupling.calibrate common_earth --search` on its verification beds; the target is the standard geotechnical range of drained friction angles for the material (configs/materials/common_earth.yaml, targets.friction_angle_deg, with its citation)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.common_earth_bulk_density:
+  source: "issue 15, Must show: the calibrated bulk density within 3 % of its target, measured by `python -m coupling.calibrate common_earth --search` on its verification beds; the target is the Caterpillar Performance Handbook's loose-to-bank weights of the material (configs/materials/common_earth.yaml, targets.bulk_density_kg_m3: the middle of the range)"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
+calibration.gravel_repose:
+  source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate gravel --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/gravel.yaml, targets.repose_deg: the middle of the range)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.gravel_friction_angle:
+  source: "issue 15, Must show: the calibrated shear-box peak friction angle within 2 deg of its target, measured by `python -m coupling.calibrate gravel --search` on its verification beds; the target is the standard geotechnical range of drained friction angles for the material (configs/materials/gravel.yaml, targets.friction_angle_deg, with its citation)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.gravel_bulk_density:
+  source: "issue 15, Must show: the calibrated bulk density within 3 % of its target, measured by `python -m coupling.calibrate gravel --search` on its verification beds; the target is the Caterpillar Performance Handbook's loose-to-bank weights of the material (configs/materials/gravel.yaml, targets.bulk_density_kg_m3: the middle of the range)"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
+calibration.blasted_overburden_repose:
+  source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate blasted_overburden --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/blasted_overburden.yaml, targets.repose_deg: the middle of the range)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.blasted_overburden_friction_angle:
+  source: "issue 15, Must show: the calibrated shear-box peak friction angle within 2 deg of its target, measured by `python -m coupling.calibrate blasted_overburden --search` on its verification beds; the target is the standard geotechnical range of drained friction angles for the material (configs/materials/blasted_overburden.yaml, targets.friction_angle_deg, with its citation)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.blasted_overburden_bulk_density:
+  source: "issue 15, Must show: the calibrated bulk density within 3 % of its target, measured by `python -m coupling.calibrate blasted_overburden --search` on its verification beds; the target is the Caterpillar Performance Handbook's loose-to-bank weights of the material (configs/materials/blasted_overburden.yaml, targets.bulk_density_kg_m3: the middle of the range)"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"

@@ -99,7 +99,7 @@ def search_figure(result: dict, path: Path) -> str:
                     continue
                 lo, hi = v["ci95"] if v["ci95"] else (v["mean"], v["mean"])
                 a.errorbar([rnd["params"][name]], [v["mean"]], yerr=[[v["mean"] - lo], [hi - v["mean"]]],
-                           fmt="s", c="tab:red" if rnd is result["rounds"][-1] else "tab:orange", ms=5,
+                           fmt="s", c="tab:red" if rnd["round"] == result.get("chosen_round") else "tab:orange", ms=5,
                            capsize=3, label=f"verified, round {rnd['round']}")
             a.axhspan(t["value"] - t["tolerance"], t["value"] + t["tolerance"], color="tab:green", alpha=0.15,
                       label="target +- tolerance")

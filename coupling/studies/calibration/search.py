@@ -17,9 +17,10 @@ targets, and say how much each target depends on each parameter.
    (rho_bulk = phi_2D rho_s, docs/CALIBRATION.md), and cohesion_N scales with it so that the heaps'
    cohesion-to-weight ratio (the Bond number) stays as searched.
 4. **Verify.** The choice is calibrated again on the ``search.verify_seeds`` beds; the measured values
-   are the means over those beds, each with its spread.  When every target passes on the means the
-   search ends; otherwise the verification runs join the trials and the surface is refitted
-   (up to ``search.rounds`` times).
+   are the means over those beds, each with its spread.  When every fitted target and the density
+   pass on the means the search ends; otherwise the verification runs join the trials and the surface is refitted
+   (up to ``search.rounds`` times).  The answer is the verified round with the lowest misfit of the
+   verified means (a refit on noisy trials can verify worse than an earlier round).
 
 Sensitivities: the gradient of each fitted surface at the choice, per unit of each parameter and
 over the parameter's searched range, and the standardised coefficients of a linear regression over
@@ -416,7 +417,17 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
                            "verified_runs": [n for n, _ in got],
                            "sensitivity": sensitivities({k: surfaces[k] for k in keys_needed}, u_opt, bounds,
                                                         U, Y)})
-            choice = (vmat, measured, passes, rnd)
+            # the verified misfit over the targets the search controls (the fitted ones and the
+            # density, at their tolerances): the round that scores lowest is the answer, since a
+            # refit on noisy trials can verify worse than an earlier round
+            controlled_t = dict(targets)
+            if dens_t is not None:
+                controlled_t["bulk_density_kg_m3"] = (dens_t.value, dens_t.tolerance)
+            means = {k: measured[k]["mean"] for k in controlled_t}
+            v_misfit = misfit(means, controlled_t) if all(v is not None for v in means.values()) else math.inf
+            rounds[-1]["verified_misfit"] = v_misfit
+            if choice is None or v_misfit < choice[4]:
+                choice = (vmat, measured, passes, rnd, v_misfit)
             # the verification runs sit at params' scaled point; with another solid density, the
             # density's area fraction and the angles are the same functions of the searched keys
             for n, c in got:
@@ -425,12 +436,15 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             verdict = ", ".join(f"{k} {measured[k]['mean']:.4g} {'pass' if ok else 'FAIL'}"
                                 for k, ok in passes.items() if ok is not None and measured[k]["mean"] is not None)
             log(f"calibrate --search: round {rnd} verified on {len(got)} beds: {verdict}")
-            if got and all(ok for ok in passes.values() if ok is not None):
+            # done when every target the search controls passes (the fitted ones and the density;
+            # the stiffness is k_n's, not searched)
+            controlled = [k for k in (*fit_keys, "bulk_density_kg_m3") if passes.get(k) is not None]
+            if got and all(passes[k] for k in controlled):
                 break
     finally:
         if runner is not None:
             runner.close()
-    vmat, measured, passes, rnd = choice
+    vmat, measured, passes, rnd, _ = choice
     from coupling.core.material import replace_section
 
     calibrated = {k: measured[k]["mean"] for k in TARGET_KEYS if measured[k]["mean"] is not None}
@@ -456,6 +470,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
         "chosen": {**{k: getattr(final.contact, k) for k in bounds},
                    "solid_density_kg_m3": final.contact.solid_density_kg_m3,
                    "cohesion_N": final.contact.cohesion_N},
+        "chosen_round": rnd,
         "measured": measured, "pass": passes, "all_pass": all(v for v in passes.values() if v is not None),
         "rounds": rounds, "trials": rows, "n_calibrations_run": runner.n_run,
         "calibrated_material": f"{mat.name}.yaml", "wall_s": time.perf_counter() - t0,

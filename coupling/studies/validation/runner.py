@@ -53,6 +53,7 @@ def registry() -> list[CaseGroup]:
     from coupling.studies.validation import convergence
     from coupling.studies.validation import coupled  # noqa: F401  (registers)
     from coupling.studies.validation import physical  # noqa: F401
+    from coupling.studies.validation import calibration  # noqa: F401
     return list(_REGISTRY)
 
 
