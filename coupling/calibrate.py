@@ -9,8 +9,9 @@ design of calibrations run in parallel on Dask, response surfaces, a minimised m
 on independent beds; writes ``DIR/search.json``, ``search.png`` and the calibrated ``DIR/NAME.yaml``
 (default DIR ``runs/calibrate/NAME_search``).
 
-Exit 0 done, 1 a test (or every trial) failed, 2 bad material file or command line (nothing
-written).  See docs/CALIBRATION.md."""
+Exit 0 done, 1 a test failed (``calibration.json`` is still written, with the other tests' numbers
+and the failure under ``errors``) or a search could not fit, 2 bad material file or command line
+(nothing written).  See docs/CALIBRATION.md."""
 from __future__ import annotations
 
 import argparse
@@ -90,6 +91,10 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     flags = ", ".join(f"{k} {'pass' if v else 'FAIL'}" for k, v in res["pass"].items() if v is not None)
     print(f"wrote {out / 'calibration.json'} ({res['wall_s']:.0f} s): {flags}")
+    if res["errors"]:
+        print(f"python -m coupling.calibrate: a test failed ({', '.join(res['errors'])}), its quantities "
+              f"unmeasured: " + "; ".join(f"{k}: {v}" for k, v in res["errors"].items()), file=sys.stderr)
+        return 1
     return 0
 
 

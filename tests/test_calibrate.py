@@ -289,3 +289,26 @@ def test_clump_material_builds_and_settles(taichi_runtime):
     assert b["n_discs"] % 2 == 0 and b["n_discs"] > 60
     assert 0.6 < b["area_fraction"] < math.pi / (2 * math.sqrt(3))
     assert b["bulk_density_kg_m3"] == pytest.approx(b["bulk_density_counted_kg_m3"], rel=0.05)
+
+
+def test_a_failing_test_keeps_the_others_numbers_and_exits_1(taichi_runtime, tmp_path, monkeypatch, capsys):
+    """A test the DEM's guard stops (here the shear box, made to raise) is recorded under ``errors``
+    with its quantities null; the repose, density and compression numbers are still written, and the
+    command exits 1."""
+    from coupling.calibrate import main
+    from coupling.studies.calibration import shear
+
+    def broken(*a, **k):
+        raise RuntimeError("servo did not hold (test)")
+
+    monkeypatch.setattr(shear, "shear_series", broken)
+    out = tmp_path / "cal"
+    assert main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny",
+                 "--seeds", "3"]) == 1
+    assert "shear" in capsys.readouterr().err
+    res = json.loads((out / "calibration.json").read_text())
+    assert set(res["errors"]) == {"shear"} and "servo did not hold" in res["errors"]["shear"]
+    assert res["friction_angle_deg"] is None and res["pass"]["friction_angle_deg"] is False
+    assert res["seeds"] == [3] and res["tests"]["repose"]["poured_heap"]["runs"][0]["seed"] == 3
+    assert math.isfinite(res["bulk_density_kg_m3"]) and math.isfinite(res["bulk_stiffness_Pa"])
+    assert "shear" not in res["tests"]

@@ -446,3 +446,11 @@ calibration.blasted_overburden_bulk_density:
   value: 0.03
   unit: "-"
   why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
+cutting.mckyes_material_depth1: &mckyes_material
+  source: "McKyes fundamental earthmoving equation F = w (gamma d^2 N_gamma + c d N_c + q d N_q) (McKyes 1985, Soil Cutting and Tillage, ch. 4; Reece 1964) with phi and c measured by the calibrated material's own shear box (configs/materials/dry_sand.yaml, calibrated; python -m coupling.calibrate dry_sand --search), c_a = 0, surcharge q measured ahead of the blade, beta = 90 deg, delta = atan(wall_friction); mech.mckyes_cutting_force"
+  compare: value
+  rel_tol: 0.5
+  unit: N/m
+  why_tolerance: "50 %, as case 4: a 2-D DEM cut 6-14 diameters deep against a continuum limit-equilibrium model; here phi and c come from a separate test (issue 15), so the ratio is a prediction"
+cutting.mckyes_material_depth2: *mckyes_material
+cutting.mckyes_material_depth3: *mckyes_material

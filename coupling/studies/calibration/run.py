@@ -75,61 +75,104 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
     t_all = time.perf_counter()
     tests = {}
 
-    # angle of repose: poured heap and lifted cylinder, both flanks
-    heaps, rep = {}, {"poured_heap": [], "lifted_cylinder": []}
-    for seed in cfg["seeds"]:
-        h = repose.poured_heap(mat, n_discs=cfg["heap_discs"], seed=seed)
-        log(f"calibrate: poured heap, seed {seed}: left {h['left_deg']:.1f}, right {h['right_deg']:.1f} deg "
-            f"({h['n_discs']} discs, {h['wall_s']:.0f} s)")
-        heaps[f"poured heap (seed {seed})"] = h
-        rep["poured_heap"].append(h)
-        c = repose.lifted_cylinder(mat, width_m=cfg["cylinder_d"][0] * d, height_m=cfg["cylinder_d"][1] * d, seed=seed)
-        log(f"calibrate: lifted cylinder, seed {seed}: left {c['left_deg']:.1f}, right {c['right_deg']:.1f} deg "
-            f"({c['n_discs']} discs, {c['wall_s']:.0f} s)")
-        heaps[f"lifted cylinder (seed {seed})"] = c
-        rep["lifted_cylinder"].append(c)
-    fig = plots.repose_figure(heaps, out / "repose.png")
-    summary = {}
-    for name, hs in rep.items():
-        summary[name] = {k: _mean([h[k] for h in hs]) for k in ("left_deg", "right_deg", "mean_deg")}
-        summary[name]["runs"] = [_numbers(h) for h in hs]
-    tests["repose"] = {**{k: _numbers(v) for k, v in summary.items()}, "figure": Path(fig).name,
-                       "fit": "straight line per flank between 15 % and 85 % of the heap height"}
-    atomic_write_json(out / "repose.json", {k: [_series(h) for h in hs] for k, hs in rep.items()}, indent=None)
+    import taichi_dem as td
 
-    # direct shear box over the material's normal stresses
-    L, H = cfg["shear_d"][0] * d, cfg["shear_d"][1] * d
-    sh = shear.shear_series(mat, mat.tests.normal_stresses_Pa, length_m=L, height_m=H, seed=cfg["seeds"][0],
-                            inertial=cfg["inertial"])
-    for run in sh["runs"]:
-        log(f"calibrate: shear box at {run['sigma_target_Pa']:.4g} Pa: peak tau/sigma {run['peak_ratio']:.3f}, "
-            f"residual {run['residual_ratio']:.3f}, I = {run['inertial_number']:.2g} "
-            f"({run['n_discs']} discs, {run['wall_s']:.0f} s)")
-    fig = plots.shear_figure(sh, out / "shear.png")
-    tests["shear"] = {"peak": _numbers(sh["peak"]), "residual": _numbers(sh["residual"]), "speed_m_s": sh["speed_m_s"],
-                      "inertial_number_max": sh["inertial_number_max"], "quasi_static": sh["quasi_static"],
-                      "runs": [_numbers(r) for r in sh["runs"]],
-                      "figure": Path(fig).name}
-    atomic_write_json(out / "shear.json", {"runs": [_series(r) for r in sh["runs"]], "peak": sh["peak"],
-                                           "residual": sh["residual"]}, indent=None)
+    nan = float("nan")
+    errors: dict[str, str] = {}
 
-    # bulk density of a settled box bed, then confined compression of the same bed
+    def guarded(name: str, fn) -> bool:
+        """Run one test; a test the DEM's guard or a servo stopped is recorded (``errors``) and its
+        quantities stay unmeasured (NaN), so the other tests' numbers are kept."""
+        try:
+            fn()
+            return True
+        except (RuntimeError, td.DEMError) as exc:
+            errors[name] = f"{type(exc).__name__}: {exc}"
+            log(f"calibrate: {name} FAILED: {exc}")
+            return False
+
+    nan_summary = {"left_deg": nan, "right_deg": nan, "mean_deg": nan}
+    summary = {"poured_heap": dict(nan_summary), "lifted_cylinder": dict(nan_summary)}
+    rep: dict = {"poured_heap": [], "lifted_cylinder": []}
+    sh: dict = {"peak": {"friction_angle_deg": nan, "cohesion_Pa": nan, "friction_angle_se_deg": nan,
+                         "cohesion_se_Pa": nan},
+                "residual": {"friction_angle_deg": nan, "cohesion_Pa": nan, "friction_angle_se_deg": nan}}
+    dens: dict = {"bulk_density_kg_m3": nan, "area_fraction": nan}
+    comp: dict = {"modulus_Pa": nan, "modulus_se_Pa": nan}
+    box: dict = {}
+
+    def repose_test():
+        # angle of repose: poured heap and lifted cylinder, both flanks
+        heaps = {}
+        for seed in cfg["seeds"]:
+            h = repose.poured_heap(mat, n_discs=cfg["heap_discs"], seed=seed)
+            log(f"calibrate: poured heap, seed {seed}: left {h['left_deg']:.1f}, right {h['right_deg']:.1f} deg "
+                f"({h['n_discs']} discs, {h['wall_s']:.0f} s)")
+            heaps[f"poured heap (seed {seed})"] = h
+            rep["poured_heap"].append(h)
+            c = repose.lifted_cylinder(mat, width_m=cfg["cylinder_d"][0] * d, height_m=cfg["cylinder_d"][1] * d,
+                                       seed=seed)
+            log(f"calibrate: lifted cylinder, seed {seed}: left {c['left_deg']:.1f}, right {c['right_deg']:.1f} deg "
+                f"({c['n_discs']} discs, {c['wall_s']:.0f} s)")
+            heaps[f"lifted cylinder (seed {seed})"] = c
+            rep["lifted_cylinder"].append(c)
+        fig = plots.repose_figure(heaps, out / "repose.png")
+        for name, hs in rep.items():
+            summary[name] = {k: _mean([h[k] for h in hs]) for k in ("left_deg", "right_deg", "mean_deg")}
+            summary[name]["runs"] = [_numbers(h) for h in hs]
+        tests["repose"] = {**{k: _numbers(v) for k, v in summary.items()}, "figure": Path(fig).name,
+                           "fit": "straight line per flank between 15 % and 85 % of the heap height"}
+        atomic_write_json(out / "repose.json", {k: [_series(h) for h in hs] for k, hs in rep.items()}, indent=None)
+
+    def shear_test():
+        # direct shear box over the material's normal stresses
+        L, H = cfg["shear_d"][0] * d, cfg["shear_d"][1] * d
+        res = shear.shear_series(mat, mat.tests.normal_stresses_Pa, length_m=L, height_m=H, seed=cfg["seeds"][0],
+                                 inertial=cfg["inertial"])
+        sh.update(res)
+        for run in sh["runs"]:
+            log(f"calibrate: shear box at {run['sigma_target_Pa']:.4g} Pa: peak tau/sigma {run['peak_ratio']:.3f}, "
+                f"residual {run['residual_ratio']:.3f}, I = {run['inertial_number']:.2g} "
+                f"({run['n_discs']} discs, {run['wall_s']:.0f} s)")
+        fig = plots.shear_figure(sh, out / "shear.png")
+        tests["shear"] = {"peak": _numbers(sh["peak"]), "residual": _numbers(sh["residual"]),
+                          "speed_m_s": sh["speed_m_s"], "inertial_number_max": sh["inertial_number_max"],
+                          "quasi_static": sh["quasi_static"], "runs": [_numbers(r) for r in sh["runs"]],
+                          "figure": Path(fig).name}
+        atomic_write_json(out / "shear.json", {"runs": [_series(r) for r in sh["runs"]], "peak": sh["peak"],
+                                               "residual": sh["residual"]}, indent=None)
+
     W, Hb = cfg["box_d"][0] * d, cfg["box_d"][1] * d
-    t0 = time.perf_counter()
-    sim, prep = density.settled_box(mat, width_m=W, height_m=Hb, seed=cfg["seeds"][0])
-    dens = density.bulk_density_of(sim, mat.contact.solid_density_kg_m3, mat.bed.radius_m, W)
-    dens.update(prep=prep, seed=cfg["seeds"][0], wall_s=time.perf_counter() - t0)
-    fig = plots.density_figure(np.asarray(sim.positions()), np.asarray(sim.radii()), dens, out / "density.png")
-    tests["bulk_density"] = {**_numbers(dens), "figure": Path(fig).name}
-    log(f"calibrate: bulk density {dens['bulk_density_kg_m3']:.0f} kg/m^3 (area fraction "
-        f"{dens['area_fraction']:.3f}, {dens['n_discs']} discs)")
-    comp = compression.confined_compression(mat, width_m=W, height_m=Hb, sim=sim, n_steps=cfg["compression_steps"])
-    comp["prep"] = prep
-    fig = plots.compression_figure(comp, out / "compression.png")
-    tests["compression"] = {**_numbers(comp), "figure": Path(fig).name}
-    log(f"calibrate: constrained modulus {comp['modulus_Pa']:.4g} +- {comp['modulus_se_Pa']:.2g} Pa "
-        f"({comp['wall_s']:.0f} s)")
-    atomic_write_json(out / "compression.json", _series(comp), indent=None)
+
+    def density_test():
+        # bulk density of a settled box bed (kept for the compression test)
+        t0 = time.perf_counter()
+        sim, prep = density.settled_box(mat, width_m=W, height_m=Hb, seed=cfg["seeds"][0])
+        dens.update(density.bulk_density_of(sim, mat.contact.solid_density_kg_m3, mat.bed.radius_m, W))
+        dens.update(prep=prep, seed=cfg["seeds"][0], wall_s=time.perf_counter() - t0)
+        fig = plots.density_figure(np.asarray(sim.positions()), np.asarray(sim.radii()), dens, out / "density.png")
+        tests["bulk_density"] = {**_numbers(dens), "figure": Path(fig).name}
+        log(f"calibrate: bulk density {dens['bulk_density_kg_m3']:.0f} kg/m^3 (area fraction "
+            f"{dens['area_fraction']:.3f}, {dens['n_discs']} discs)")
+        box.update(sim=sim, prep=prep)
+
+    def compression_test():
+        # confined compression of the density test's bed
+        comp.update(compression.confined_compression(mat, width_m=W, height_m=Hb, sim=box["sim"],
+                                                     n_steps=cfg["compression_steps"]))
+        comp["prep"] = box["prep"]
+        fig = plots.compression_figure(comp, out / "compression.png")
+        tests["compression"] = {**_numbers(comp), "figure": Path(fig).name}
+        log(f"calibrate: constrained modulus {comp['modulus_Pa']:.4g} +- {comp['modulus_se_Pa']:.2g} Pa "
+            f"({comp['wall_s']:.0f} s)")
+        atomic_write_json(out / "compression.json", _series(comp), indent=None)
+
+    guarded("repose", repose_test)
+    guarded("shear", shear_test)
+    if guarded("bulk_density", density_test):
+        guarded("compression", compression_test)
+    else:
+        errors["compression"] = "not run: the density test's bed is its sample"
 
     measured = {
         "repose_deg": summary["poured_heap"]["mean_deg"],
@@ -150,13 +193,14 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
         "repose_left_deg": _finite(summary["poured_heap"]["left_deg"]),
         "repose_right_deg": _finite(summary["poured_heap"]["right_deg"]),
         "repose_status": [h["status"] for h in rep["poured_heap"]],
-        "friction_angle_se_deg": sh["peak"]["friction_angle_se_deg"],
-        "residual_friction_angle_se_deg": sh["residual"]["friction_angle_se_deg"],
-        "cohesion_se_Pa": sh["peak"]["cohesion_se_Pa"],
-        "residual_cohesion_Pa": sh["residual"]["cohesion_Pa"],
-        "bulk_stiffness_se_Pa": comp["modulus_se_Pa"],
-        "area_fraction": dens["area_fraction"],
+        "friction_angle_se_deg": _finite(sh["peak"]["friction_angle_se_deg"]),
+        "residual_friction_angle_se_deg": _finite(sh["residual"]["friction_angle_se_deg"]),
+        "cohesion_se_Pa": _finite(sh["peak"]["cohesion_se_Pa"]),
+        "residual_cohesion_Pa": _finite(sh["residual"]["cohesion_Pa"]),
+        "bulk_stiffness_se_Pa": _finite(comp["modulus_se_Pa"]),
+        "area_fraction": _finite(dens["area_fraction"]),
         "targets": targets, "pass": passes,
+        "errors": errors,
         "definitions": {
             "repose_deg": "poured heap, mean of the left and right flank fits (15-85 % of its height)",
             "friction_angle_deg": "peak Mohr-Coulomb angle of the direct shear box",

@@ -307,8 +307,9 @@ class Runner:
                          f"excluded (log: {d / 'calibrate.log'})")
             else:
                 m = measured_of(cal)
+                failed = f" ({', '.join(cal['errors'])} failed: unmeasured)" if cal.get("errors") else ""
                 self.log(f"calibrate --search: trial {name} done in {how['wall_s']:.0f} s: " + ", ".join(
-                    f"{k} {m[k]:.4g}" for k in ("repose_deg", "friction_angle_deg", "area_fraction")))
+                    f"{k} {m[k]:.4g}" for k in ("repose_deg", "friction_angle_deg", "area_fraction")) + failed)
             results[name] = cal
         return results
 

@@ -42,22 +42,26 @@ def _sizes(quick: bool, radius_m: float | None = None) -> dict:
 
 
 def settled_bed(ctx: Context, radius_m: float | None = None, length_m: float | None = None,
-                fill_height_m: float | None = None, seed: int = 5) -> dict:
-    """A bed settled in a box [0, L] x [0, ..] with the bench's disc parameters (cached in ctx)."""
+                fill_height_m: float | None = None, seed: int = 5, material=None,
+                spread: float | None = None) -> dict:
+    """A bed settled in a box [0, L] x [0, ..] with the bench's disc parameters (cached in ctx), or
+    with ``material`` (an object with ``law()``, ``density_kg_m3``, ``friction``, ``rolling_friction``,
+    ``wall_friction`` and optionally ``wall_law()`` and ``name``) and radius ``spread``."""
     sz = _sizes(ctx.quick, radius_m)
-    mat = BED_MATERIAL
+    mat = BED_MATERIAL if material is None else material
+    spread = SPREAD if spread is None else spread
     r = sz["r_mean_m"]
     L = length_m if length_m is not None else sz["length_m"]
     H = fill_height_m if fill_height_m is not None else sz["fill_height_m"]
-    key = ("cut_bed", r, L, H, seed)
+    key = ("cut_bed", r, L, H, seed) + (() if material is None else (getattr(mat, "name", id(mat)), spread))
     if key in ctx.shared:
         return ctx.shared[key]
-    sim = td().Simulation(law=mat.law(), gravity=(0.0, -G), thickness_m=1.0, dt=None)
+    sim = td().Simulation(law=mat.law(), gravity=(0.0, -G), thickness_m=1.0, dt=None, **_wall(mat))
     sim.add_segment((0.0, 0.0), (L, 0.0))
     sim.add_segment((0.0, 0.0), (0.0, 2.0 * H))
     sim.add_segment((L, 0.0), (L, 2.0 * H))
-    x, rad = td().fill_region(0.0, 0.0, L, 1.12 * H, r * (1 - SPREAD), method="hex", jitter=0.5,
-                              gap=0.04, radius_max=r * (1 + SPREAD), seed=seed)
+    x, rad = td().fill_region(0.0, 0.0, L, 1.12 * H, r * (1 - spread), method="hex", jitter=0.5,
+                              gap=0.04, radius_max=r * (1 + spread), seed=seed)
     sim.add_discs(x=x, radius=rad, density=np.full(len(rad), mat.density_kg_m3))
     t_settle = td().settle(sim, ke_per_disc_J=2e-7 * (r / 0.008) ** 3, max_time_s=4.0, check_every_s=0.05)
     pos, vel, w = np.asarray(sim.positions()), np.asarray(sim.velocities()), np.asarray(sim.spins())
@@ -66,13 +70,18 @@ def settled_bed(ctx: Context, radius_m: float | None = None, length_m: float | N
     margin = 4.0 * r
     phi_a = area_fraction(pos, rad, (margin, L - margin, margin, surf - margin), n_side=300)
     bed = dict(pos=pos, vel=vel, spin=w, rad=rad, surface_m=surf, length_m=L, r_mean_m=r,
-               radius_spread=SPREAD, n_discs=int(len(rad)), packing=phi_a,
+               radius_spread=spread, n_discs=int(len(rad)), packing=phi_a,
                bulk_density_kg_m3=phi_a * mat.density_kg_m3, settle_time_s=float(t_settle),
                dt_s=sim.dt, material=mat)
     ctx.shared[key] = bed
-    if radius_m is None and length_m is None and fill_height_m is None:
+    if radius_m is None and length_m is None and fill_height_m is None and material is None:
         ctx.shared["cut_bed"] = bed
     return bed
+
+
+def _wall(mat) -> dict:
+    """``wall_law`` for the Simulation when the material has its own (else walls take ``law``)."""
+    return {"wall_law": mat.wall_law()} if hasattr(mat, "wall_law") else {}
 
 
 def blade_cut(bed: dict, depth_m: float, speed_m_s: float, travel_m: float, zone_m: float,
@@ -86,7 +95,7 @@ def blade_cut(bed: dict, depth_m: float, speed_m_s: float, travel_m: float, zone
     h_up = 0.12 + depth_m
     dom = ((-0.1, -0.1), (L + 0.1, ys + h_up + 0.4))
     sim = td().Simulation(law=mat.law(), gravity=(0.0, -G), thickness_m=1.0, dt=None, domain=dom,
-                          track_energy=track_energy)
+                          track_energy=track_energy, **_wall(mat))
     sim.add_segment((0.0, 0.0), (L, 0.0))
     sim.add_segment((L, 0.0), (L, ys + h_up))
     sim.add_segment((0.0, 0.0), (0.0, ys - depth_m))            # holds the bed below the cut

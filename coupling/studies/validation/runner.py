@@ -50,6 +50,7 @@ def registry() -> list[CaseGroup]:
     from coupling.studies.validation import contact
     from coupling.studies.validation import granular
     from coupling.studies.validation import cutting
+    from coupling.studies.validation import cutting_material  # noqa: F401
     from coupling.studies.validation import convergence
     from coupling.studies.validation import coupled  # noqa: F401  (registers)
     from coupling.studies.validation import physical  # noqa: F401
