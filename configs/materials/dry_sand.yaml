@@ -30,4 +30,4 @@ search:                           # python -m coupling.calibrate dry_sand --sear
   parameters: {friction: [0.3, 1.0], rolling_friction: [0.05, 0.5]}
   trials: 12
   rounds: 3
-  verify_seeds: [1, 2]
+  verify_seeds: [1, 2, 3, 4]

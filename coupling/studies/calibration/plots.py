@@ -80,7 +80,7 @@ def density_figure(pos, rad, dens: dict, path: Path) -> str:
 
 def search_figure(result: dict, path: Path) -> str:
     """The calibration search: per fitted target, every trial's measured value against each searched
-    parameter (design points, verification means with their 95 % intervals, the target band)."""
+    parameter (design points, each verification bed and its mean, the target band)."""
     names = list(result["parameters"])
     keys = list(result["fit"])
     fig, ax = plotting.new(len(keys), len(names), size=(3.6 * len(names), 2.6 * len(keys)))
@@ -97,10 +97,12 @@ def search_figure(result: dict, path: Path) -> str:
                 v = rnd["verified"][key]
                 if v["mean"] is None:
                     continue
-                lo, hi = v["ci95"] if v["ci95"] else (v["mean"], v["mean"])
-                a.errorbar([rnd["params"][name]], [v["mean"]], yerr=[[v["mean"] - lo], [hi - v["mean"]]],
-                           fmt="s", c="tab:red" if rnd["round"] == result.get("chosen_round") else "tab:orange", ms=5,
-                           capsize=3, label=f"verified, round {rnd['round']}")
+                col = "tab:red" if rnd["round"] == result.get("chosen_round") else "tab:orange"
+                vals = [x for x in v["values"] if x is not None and np.isfinite(x)]
+                a.plot([rnd["params"][name]] * len(vals), vals, "s", mfc="none", c=col, ms=4)
+                a.plot([rnd["params"][name]], [v["mean"]], "s", c=col, ms=6,
+                       label=f"verified beds and mean, round {rnd['round']}"
+                             + (" (chosen)" if rnd["round"] == result.get("chosen_round") else ""))
             a.axhspan(t["value"] - t["tolerance"], t["value"] + t["tolerance"], color="tab:green", alpha=0.15,
                       label="target +- tolerance")
             a.set_xlabel(name)
