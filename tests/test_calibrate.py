@@ -195,7 +195,19 @@ def test_library_materials_load_with_cited_targets(name):
               "bulk_density_kg_m3", "bulk_stiffness_Pa"):
         t = getattr(m.targets, k)
         assert t is not None and len(t.source) > 20, k
-    assert all(v is None for k, v in m.calibrated.model_dump().items())     # nothing faked
+    cal = m.calibrated.model_dump()
+    rec = ROOT / "docs" / "img" / "calibration" / f"{name}_search.json"
+    if not rec.is_file():
+        assert all(v is None for v in cal.values())     # nothing faked: uncalibrated until a search ran
+    else:
+        # calibrated values come from the search's record: its verified means, at its chosen parameters
+        res = json.loads(rec.read_text())
+        for k in ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
+                  "bulk_density_kg_m3", "bulk_stiffness_Pa"):
+            assert cal[k] == pytest.approx(res["measured"][k]["mean"], rel=1e-5), k
+        for k, v in res["chosen"].items():
+            assert getattr(m.contact, k) == v, k          # exactly the parameters the beds verified
+        assert "--search" in cal["measured_by"]
     assert load_material(ROOT / "configs" / "materials" / f"{name}.yaml") == m
     assert m.targets.cohesion_Pa.value > 0 or m.contact.cohesion_N == 0 or name == "dry_sand"
 
@@ -245,10 +257,14 @@ def test_clumps_refused_on_an_engine_without_add_clumps(tmp_path, monkeypatch, c
 
 
 def test_calibrate_cli_tiny_material_writes_all_keys(taichi_runtime, tmp_path):
+    """The CLI end to end at the tiny size, on dry sand with its pre-calibration friction (0.5, rolling
+    0.1): at the calibrated 0.85 the tiny box (16 x 8 diameters, I = 1e-2) trips the engine's 0.4 r
+    overlap guard at its floor teeth, which the quick and full boxes of the search did not."""
     from coupling.calibrate import main
 
     out = tmp_path / "cal"
-    assert main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny"]) == 0
+    p = _bad(tmp_path, lambda d: d["contact"].update(friction=0.5, rolling_friction=0.1))
+    assert main([str(p), "--out", str(out), "--size", "tiny"]) == 0
     res = json.loads((out / "calibration.json").read_text())
     keys = ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
             "bulk_density_kg_m3", "bulk_stiffness_Pa")

@@ -237,7 +237,9 @@ def test_search_cli_tiny_on_dask_and_resume(tmp_path, capsys):
 
     raw = yaml.safe_load((ROOT / "configs" / "materials" / "dry_sand.yaml").read_text())
     raw["name"] = "tiny_sand"
-    raw["search"] = {"parameters": {"friction": [0.3, 0.9]}, "trials": 4, "rounds": 1, "verify_seeds": [1]}
+    raw["contact"]["rolling_friction"] = 0.1     # the tiny shear box (16 x 8 d) is fragile at high friction
+    raw["search"] = {"parameters": {"friction": [0.3, 0.9]}, "fit": ["repose_deg"], "trials": 4, "rounds": 1,
+                     "verify_seeds": [1]}
     p = tmp_path / "tiny_sand.yaml"
     p.write_text(yaml.safe_dump(raw))
     out = tmp_path / "out"

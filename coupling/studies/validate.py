@@ -34,6 +34,7 @@ FAMILIES = {
     "convergence": "5. Convergence as the disc radius halves",
     "coupled": "6. The coupled bench",
     "physical": "7. The physical dig: bucket on elastic ropes, winch drives, free pitch",
+    "calibration": "8. The library materials against their cited targets",
 }
 
 FAMILY_NOTES = {
@@ -51,7 +52,10 @@ FAMILY_NOTES = {
                 "reproducible), more at --quick sizes.",
     "cutting": "A vertical blade moves at 0.2 m/s through a bed settled with the bench's disc parameters "
                "(density 2200 kg/m^3, restitution 0.3, friction 0.5, rolling friction 0.05) at a smaller "
-               "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d.",
+               "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d. "
+               "`cutting.mckyes_material_depth*`: the same blade in the calibrated library dry sand "
+               "(configs/materials/dry_sand.yaml at r = 5 mm by its coarse-graining rule), against McKyes "
+               "with the phi and c of the material's own shear box (its `calibrated` section), not of this cut.",
     "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, the bench cut "
                    "of `python -m coupling.scaling` from its scaling.csv, and the bench cut over replicate "
                    "ensembles at three or more radii from `python -m coupling.converge` (converge.json: "
@@ -66,6 +70,12 @@ FAMILY_NOTES = {
                 "whole-cycle figures, full mode only): the bucket hangs on elastic, tension-only ropes "
                 "reeled by Ward-Leonard drives, winch commands from the schedule, nothing holding its "
                 "pitch. Real-machine figures are reported beside the references and not tuned to.",
+    "calibration": "Each library material's calibration search (`python -m coupling.calibrate NAME --search`, "
+                   "docs/CALIBRATION.md; its search.json kept as docs/img/calibration/NAME_search.json): the "
+                   "means over the chosen parameters' verification beds, measured by the calibration command "
+                   "itself, against the material file's target (the middle of the cited range), within issue "
+                   "15's tolerances. Case 4's McKyes check in the calibrated dry sand (phi and c from its shear "
+                   "box) is under 4, `cutting.mckyes_material_depth*`.",
 }
 
 def _parser() -> argparse.ArgumentParser:
