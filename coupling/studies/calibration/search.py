@@ -132,14 +132,14 @@ class Surface:
         return g
 
 
+def _scale(value: float, tol: float) -> float:
+    """A target's misfit unit: its tolerance, or for a zero tolerance 1 % of the value (at least 1)."""
+    return tol if tol > 0 else max(abs(value) * 0.01, 1.0)
+
+
 def misfit(pred: dict[str, float], targets: dict[str, tuple[float, float]]) -> float:
-    """sum_k ((y_k - value_k) / tolerance_k)^2 over the fitted targets [-]; a zero tolerance counts
-    as 1 % of the value (or 1 unit at a zero value)."""
-    total = 0.0
-    for k, (value, tol) in targets.items():
-        scale = tol if tol > 0 else max(abs(value) * 0.01, 1.0)
-        total += ((pred[k] - value) / scale) ** 2
-    return total
+    """sum_k ((y_k - value_k) / tolerance_k)^2 over the fitted targets [-] (units: :func:`_scale`)."""
+    return sum(((pred[k] - value) / _scale(value, tol)) ** 2 for k, (value, tol) in targets.items())
 
 
 def choose(surfaces: dict[str, Surface], targets: dict[str, tuple[float, float]],
@@ -156,8 +156,7 @@ def choose(surfaces: dict[str, Surface], targets: dict[str, tuple[float, float]]
         grad = np.zeros_like(u)
         for k in keys:
             value, tol = targets[k]
-            scale = tol if tol > 0 else max(abs(value) * 0.01, 1.0)
-            grad += 2.0 * (pred[k] - value) / scale ** 2 * surfaces[k].gradient(u)
+            grad += 2.0 * (pred[k] - value) / _scale(value, tol) ** 2 * surfaces[k].gradient(u)
         return val, grad
 
     best_u, best_f = None, math.inf
@@ -326,18 +325,11 @@ def _fmt(params: dict[str, float]) -> str:
 
 
 def _stats(values: list[float]) -> dict:
-    """Mean, sample standard deviation and a 95 % t interval of the verification beds' values."""
-    from scipy import stats
+    """The verification beds' values with their mean, standard deviation and 95 % t interval
+    (:func:`coupling.studies.ensemble_stats.t_interval`, the ensembles' own statistics)."""
+    from coupling.studies.ensemble_stats import t_interval
 
-    v = np.array([x for x in values if math.isfinite(x)], float)
-    n = len(v)
-    if n == 0:
-        return {"mean": None, "std": None, "ci95": None, "n": 0, "values": list(map(float, values))}
-    m = float(v.mean())
-    sd = float(v.std(ddof=1)) if n > 1 else float("nan")
-    half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else float("nan")
-    return {"mean": m, "std": sd if n > 1 else None, "ci95": [m - half, m + half] if n > 1 else None,
-            "n": n, "values": [float(x) for x in values]}
+    return {**t_interval(values), "values": [float(x) for x in values]}
 
 
 def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: int = 2,
