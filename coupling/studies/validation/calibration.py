@@ -11,7 +11,7 @@ material without a search file has not been calibrated yet, and its cases say so
 from __future__ import annotations
 
 import json
-from coupling.studies.validation.data import REPO
+from coupling.studies.validation.data import REPO, repo_relative
 from coupling.studies.validation.report import Measured
 from coupling.studies.validation.runner import Context, case_group
 
@@ -22,10 +22,6 @@ QUANTITIES = (("repose", "repose_deg", "deg", "angle of repose (poured heap)"),
 SEARCH_DIR = REPO / "docs" / "img" / "calibration"
 
 
-def _shown(path) -> str:
-    return str(path.relative_to(REPO)) if path.resolve().is_relative_to(REPO) else str(path)
-
-
 def case_id(material: str, short: str) -> str:
     return f"calibration.{material}_{short}"
 
@@ -33,28 +29,32 @@ def case_id(material: str, short: str) -> str:
 @case_group("calibration", [(case_id(m, s), f"{m}: calibrated {what} against its cited target")
                             for m in MATERIALS for s, _, _, what in QUANTITIES])
 def calibrated_materials(ctx: Context) -> dict[str, Measured]:
+    from coupling.core.material import load_material
+
     out = {}
     for m in MATERIALS:
         path = SEARCH_DIR / f"{m}_search.json"
         if not path.is_file():
             for s, *_ in QUANTITIES:
                 out[case_id(m, s)] = RuntimeError(
-                    f"not calibrated yet: no {_shown(path)} (run `python -m coupling.calibrate {m} "
+                    f"not calibrated yet: no {repo_relative(path)} (run `python -m coupling.calibrate {m} "
                     f"--search` and keep its search.json there)")
             continue
         res = json.loads(path.read_text())
+        targets = load_material(m).targets          # the library file, the targets' one home
         for s, key, kind, _ in QUANTITIES:
             v = res["measured"].get(key, {})
-            target = _material_target(m, key)
+            t = getattr(targets, key)
+            target = None if t is None else t.value
             if v.get("mean") is None or target is None:
                 out[case_id(m, s)] = RuntimeError(f"{path.name}: {key} was not measured on the verification beds")
                 continue
             diff = v["mean"] - target
             value = abs(diff) if kind == "deg" else abs(diff) / target
             ci = v.get("ci95")
-            run = {"source": _shown(path), "size": res["size"], "chosen": res["chosen"],
+            run = {"source": repo_relative(path), "size": res["size"], "chosen": res["chosen"],
                    "verified_beds": v["n"], "mean": v["mean"], "ci95": ci, "values": v.get("values"),
-                   "target": target, "round": len(res["rounds"])}
+                   "target": target, "chosen_round": res["chosen_round"], "rounds": len(res["rounds"])}
             ci_txt = f" [{ci[0]:.4g}, {ci[1]:.4g}] (95 % t)" if ci else ""
             out[case_id(m, s)] = Measured(value, run, note=(
                 f"verified mean {v['mean']:.4g}{ci_txt} over {v['n']} beds against the target {target:.4g} "
@@ -62,10 +62,3 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
                 + ", ".join(f"{k} {x:.4g}" for k, x in res["chosen"].items())))
     return out
 
-
-def _material_target(name: str, key: str):
-    """The target of ``key`` from the library's material file (its one home)."""
-    from coupling.core.material import load_material
-
-    t = getattr(load_material(name).targets, key)
-    return None if t is None else t.value

@@ -18,7 +18,7 @@ import numpy as np
 from coupling.studies.validation import plotting
 from coupling.studies.validation.cutting import blade_cut, settled_bed, steady_force
 from coupling.io.files import read_csv
-from coupling.studies.validation.data import REPO
+from coupling.studies.validation.data import REPO, repo_relative
 from coupling.studies.validation.report import Measured
 from coupling.studies.validation.runner import Context, case_group
 
@@ -34,9 +34,7 @@ def from_scaling_csv(path: Path) -> tuple[list[float], list[float], dict]:
         t = cols["simulated_time_s"]
         ok &= np.isfinite(t) & (t >= 0.9 * np.nanmax(np.where(ok, t, np.nan)))
     order = np.argsort(-r[ok])
-    full = path.resolve()
-    shown = full.relative_to(REPO) if full.is_relative_to(REPO) else full
-    return list(r[ok][order]), list(f[ok][order]), {"source": str(shown), "rungs_with_data": int(ok.sum()),
+    return list(r[ok][order]), list(f[ok][order]), {"source": repo_relative(path), "rungs_with_data": int(ok.sum()),
                                                     "rungs_in_file": int(r.size)}
 
 
@@ -121,8 +119,7 @@ def ensemble_ladder(ctx: Context) -> dict[str, Measured]:
     res = json.loads(path.read_text())
     q = res["quantities"]["mean_cutting_resistance_N"]
     pair, rich = q["finest_pair"], q["richardson"]
-    shown = path.resolve()
-    run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+    run = {"source": repo_relative(path),
            "radii_m": res["radii_m"], "replicates": res["replicates"], "duration_s": res["duration_s"],
            "per_radius": q["per_radius"], "verdict": pair.get("verdict")}
     note = ("Richardson: order p = {:.2f}, limit {:.4g} N".format(rich["order_p"], rich["extrapolated"])
@@ -210,8 +207,7 @@ def blade_rule(ctx: Context) -> dict[str, Measured]:
             continue
         path, depth, a, b = chosen[0]
         ch = (a["mean"] - b["mean"]) / b["mean"]          # relative to the finer rung [-]
-        shown = path.resolve()
-        run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+        run = {"source": repo_relative(path),
                "depth_m": depth, "radii_m": [a["disc_radius_m"], b["disc_radius_m"]],
                "depth_in_diameters": [a["depth_in_diameters"], b["depth_in_diameters"]],
                "means_N_per_m": [a["mean"], b["mean"]], "ci95": [a["ci95"], b["ci95"]], "n": [a["n"], b["n"]]}
@@ -287,8 +283,7 @@ def coarse_graining(ctx: Context) -> dict[str, Measured]:
         lo, hi = v["diff_ci95"]
         scale = 1.0 if kind == "deg" else abs(v["r"]["mean"])
         bound = max(abs(lo), abs(hi)) / scale
-        shown = p.resolve()
-        run = {"source": str(shown.relative_to(REPO) if shown.is_relative_to(REPO) else shown),
+        run = {"source": repo_relative(p),
                "material": d["material"], "size": d["size"], "radii_m": [d["radius_m"]["r"], d["radius_m"]["r_half"]],
                "replicates": d["replicates"], "sizes": {k: d["sizes"].get(k) for k in ("box_d", "box_m", "heap_discs")},
                "mean_r": v["r"]["mean"], "mean_r_half": v["r_half"]["mean"], "ci95_r": v["r"]["ci95"],

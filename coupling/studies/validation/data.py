@@ -10,6 +10,12 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[3]
 
 
+def repo_relative(path: str | os.PathLike) -> str:
+    """``path`` resolved, as shown in a case's run: relative to the repository when inside it."""
+    full = Path(path).resolve()
+    return str(full.relative_to(REPO) if full.is_relative_to(REPO) else full)
+
+
 def read_json(path: str | os.PathLike) -> dict:
     return json.loads(Path(path).read_text())
 
