@@ -22,7 +22,8 @@ from .simulation import DEMError, Simulation
 from .bodies import Body, Wall, Wrench
 from .prep import fill_region, hex_lattice, settle
 from .output import write_vtk
+from .clumps import clump_geometry
 
 __all__ = ["init", "current", "thread_pinning", "LinearSpringDashpot", "Simulation", "DEMError", "Body", "Wall",
            "Wrench", "fill_region", "hex_lattice", "settle", "write_vtk", "contact_duration",
-           "damping_ratio_clipped", "damping_ratio_unclipped", "restitution_clipped"]
+           "damping_ratio_clipped", "damping_ratio_unclipped", "restitution_clipped", "clump_geometry"]

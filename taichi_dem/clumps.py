@@ -148,3 +148,15 @@ def template_properties(members: np.ndarray):
     r = members[:, 2].copy()
     share = r * r / float(np.sum(r * r))
     return off, r, area, j, share
+
+
+def clump_geometry(members) -> dict:
+    """The geometry of a clump template (K rows (dx, dy, r) [m], checked as by ``add_clumps``):
+    ``area_m2`` of the union of its discs (overlaps once), ``centroid_m`` (2,) of that union (the
+    point ``add_clumps`` places at x), ``polar_moment_m4`` about it (J = int |p - G|^2 dA) and
+    ``extent_m`` = max_k (|d_k - G| + r_k), the radius of the smallest circle about G holding it."""
+    m = check_template(members)
+    area, g, j = union_moments(m[:, :2], m[:, 2])
+    extent = float(np.max(np.hypot(m[:, 0] - g[0], m[:, 1] - g[1]) + m[:, 2]))
+    return {"area_m2": float(area), "centroid_m": np.asarray(g, float), "polar_moment_m4": float(j),
+            "extent_m": extent}

@@ -291,7 +291,8 @@ def test_calibrate_cli_tiny_material_writes_all_keys(taichi_runtime, tmp_path):
 def test_clump_material_builds_and_settles(taichi_runtime):
     """kind: clump goes through Simulation.add_clumps: two overlapping discs per particle (template in
     units of the radius), a settled bed whose area fraction (of the union of members) is that of a
-    loose packing, and the mass of the clumps equals rho x union area (the counted density agrees)."""
+    loose packing, the mass of the clumps equals rho x union area (the counted density agrees), and
+    the bed settles to about the height it was aimed at."""
     import taichi_dem as td
 
     if not hasattr(td.Simulation, "add_clumps"):
@@ -305,6 +306,9 @@ def test_clump_material_builds_and_settles(taichi_runtime):
     assert b["n_discs"] % 2 == 0 and b["n_discs"] > 60
     assert 0.6 < b["area_fraction"] < math.pi / (2 * math.sqrt(3))
     assert b["bulk_density_kg_m3"] == pytest.approx(b["bulk_density_counted_kg_m3"], rel=0.05)
+    # the loose lattice is spaced by the clumps' bounding circles (fill fraction 0.66 here), and its
+    # height is raised by that factor, so the bed settles near the aimed 0.2 m (not at 0.66 of it)
+    assert b["surface_m"] == pytest.approx(0.2, rel=0.15)
 
 
 def test_a_failing_test_keeps_the_others_numbers_and_exits_1(taichi_runtime, tmp_path, monkeypatch, capsys):

@@ -97,6 +97,26 @@ def test_three_and_four_disc_unions_match_a_fine_grid(tmpl):
 
 
 # ------------------------------------------------------------------ model: mass, inertia, validation
+def test_public_clump_geometry_is_the_union_and_its_bounding_circle():
+    """taichi_dem.clump_geometry: for two equal discs r at distance d the union is 2 pi r^2 minus the
+    lens, its centroid the midpoint, and the bounding circle about it d / 2 + r; for an unequal pair
+    the extent is the farther member's reach from the area centroid (closed form above); bad input
+    is refused as by add_clumps."""
+    from taichi_dem import clump_geometry
+
+    r, d = 0.75, 0.8
+    g = clump_geometry([[-0.4, 0.3, r], [0.4, 0.3, r]])
+    assert g["area_m2"] == pytest.approx(2 * math.pi * r * r - lens_area(r, r, d), rel=1e-12)
+    assert g["centroid_m"] == pytest.approx([0.0, 0.3], abs=1e-14)
+    assert g["extent_m"] == pytest.approx(d / 2 + r, rel=1e-12)
+    a_c, gx_c, j_c = _two_disc_closed_form(1.0, 0.6, 0.7)
+    g2 = clump_geometry([[0.0, 0.0, 1.0], [0.7, 0.0, 0.6]])
+    assert g2["polar_moment_m4"] == pytest.approx(j_c, rel=1e-11)
+    assert g2["extent_m"] == pytest.approx(max(gx_c + 1.0, 0.7 - gx_c + 0.6), rel=1e-12)
+    with pytest.raises(ValueError, match="members"):
+        clump_geometry([[0.0, 0.0, 1.0], [3.0, 0.0, 1.0]])
+
+
 def test_clump_mass_and_inertia_are_the_union_scaled(taichi_runtime):
     td = taichi_runtime
     sim = _sim(td)

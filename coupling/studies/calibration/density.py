@@ -23,7 +23,7 @@ import numpy as np
 from mechanism.model import GRAVITY_M_S2 as G
 
 from coupling.core.material import MaterialSpec
-from coupling.studies.calibration.scene import add_particles, fill_bed, td
+from coupling.studies.calibration.scene import add_particles, fill_bed, lattice_height, td
 from coupling.studies.validation.dem import area_fraction, surface_height
 
 
@@ -43,7 +43,7 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
     sim.add_segment((W, 0.0), (W, 3.0 * H))
     prep = {"width_m": W, "seed": seed, "gravity_m_s2": gravity_m_s2}
     if positions is None:
-        x, r = fill_bed(mat, 0.0, 0.0, W, H / 0.72, seed)
+        x, r = fill_bed(mat, 0.0, 0.0, W, lattice_height(mat, H), seed)
         add_particles(sim, mat, x, r, seed=seed)
         m_g_r = mat.contact.solid_density_kg_m3 * math.pi * mat.bed.radius_m ** 3 * max(gravity_m_s2, 1.0)
         prep["settle_s"] = float(td().settle(sim, ke_per_disc_J=1e-6 * m_g_r, max_time_s=6.0,

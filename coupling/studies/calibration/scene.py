@@ -49,15 +49,37 @@ def lift(sim, body, x: float, y_to: float, speed_m_s: float, park_y: float, chun
     body.set_pose(x, park_y, 0.0)
 
 
+def _clump_geometry(mat: MaterialSpec) -> dict:
+    """``taichi_dem.clump_geometry`` of the material's template, in units of the particle radius."""
+    return td().clump_geometry(np.asarray(mat.shape.members, float))
+
+
 def particle_extent(mat: MaterialSpec) -> float:
-    """Radius of a circle about the particle's centre that holds all of it, in units of the
-    particle radius: 1 for a disc; for a clump max |d_k - c| + r_k about the members' r^2-weighted
-    centre c (the area centroid where members do not overlap), plus 5 % for the overlaps' shift."""
+    """Radius of the circle about the particle's centre of mass that holds all of it, in units of the
+    particle radius: 1 for a disc; for a clump max |d_k - G| + r_k about the union's area
+    centroid G (where ``add_clumps`` places the clump's centre)."""
+    return 1.0 if mat.shape.kind == "disc" else _clump_geometry(mat)["extent_m"]
+
+
+def extent_fill_fraction(mat: MaterialSpec) -> float:
+    """The particle's area over that of its bounding circle (:func:`particle_extent`): 1 for a disc,
+    A_union / (pi R^2) for a clump (0.63 for two discs of 0.75 r, 0.8 r apart)."""
     if mat.shape.kind == "disc":
         return 1.0
-    m = np.asarray(mat.shape.members, float)
-    c = (m[:, :2] * m[:, 2:3] ** 2).sum(axis=0) / (m[:, 2] ** 2).sum()
-    return 1.05 * float(np.max(np.hypot(m[:, 0] - c[0], m[:, 1] - c[1]) + m[:, 2]))
+    g = _clump_geometry(mat)
+    return g["area_m2"] / (math.pi * g["extent_m"] ** 2)
+
+
+# A jittered lattice of discs (fill_bed) compacts to about this fraction of its height when settled
+# or consolidated (measured on the disc materials' boxes and beds).
+LATTICE_COMPACTION = 0.72
+
+
+def lattice_height(mat: MaterialSpec, height_m: float) -> float:
+    """Height [m] of the loose lattice that compacts to about ``height_m``: height / (0.72 f), with
+    f = :func:`extent_fill_fraction` (the lattice spaces particles by their bounding circles, so a
+    clump lattice holds f times the solid per area of a disc lattice)."""
+    return float(height_m) / (LATTICE_COMPACTION * extent_fill_fraction(mat))
 
 
 def fill_bed(mat: MaterialSpec, xmin: float, ymin: float, xmax: float, ymax: float, seed: int,

@@ -35,7 +35,8 @@ import time
 import numpy as np
 
 from coupling.core.material import MaterialSpec
-from coupling.studies.calibration.scene import Servo, add_particles, fill_bed, inertial_number, sawtooth, servo_to, td
+from coupling.studies.calibration.scene import (Servo, add_particles, fill_bed, inertial_number, lattice_height, sawtooth,
+                                              servo_to, td)
 
 
 # Quasi-static bound on the inertial number: mu(I) = mu_s + (mu_2 - mu_s) / (I_0 / I + 1) (Jop, Forterre
@@ -86,7 +87,7 @@ def shear_box(mat: MaterialSpec, sigma_Pa: float, *, length_m: float, height_m: 
     rmax = r * (1.0 + mat.bed.radius_spread)
     L, H = float(length_m), float(height_m)
     y_s = 0.5 * H
-    H_fill = H / 0.72                               # a loose lattice fill compacts to about this
+    H_fill = lattice_height(mat, H)                 # a loose lattice fill compacts to about H
     travel = min(travel_d * 2.0 * r, 0.35 * L)       # travel in mean diameters, at most 35 % of L, m
     D = travel + 4.0 * rmax                          # flange length
     y_top = H_fill + 6.0 * rmax
