@@ -10,10 +10,9 @@ import pytest
 import yaml
 
 from coupling.core.config import ConfigError
-from coupling.core.material import MaterialSpec, load_material, with_contact
+from coupling.core.material import LIBRARY, MaterialSpec, load_material, with_contact
 
 ROOT = Path(__file__).resolve().parents[1]
-LIBRARY = ("dry_sand", "moist_sand", "common_earth", "gravel", "blasted_overburden")
 
 
 def material(**contact) -> MaterialSpec:
@@ -187,6 +186,12 @@ def test_bulk_density_hex_lattice_and_settled_bed(taichi_runtime):
 
 
 # ------------------------------------------------------------------ the material schema and the CLI
+def test_library_names_every_material_file():
+    """coupling.core.material.LIBRARY (what the library checks and validation case 8 iterate) is
+    exactly the set of files in configs/materials/."""
+    assert sorted(LIBRARY) == sorted(p.stem for p in (ROOT / "configs" / "materials").glob("*.yaml"))
+
+
 @pytest.mark.parametrize("name", LIBRARY)
 def test_library_materials_load_with_cited_targets(name):
     m = load_material(name)

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from coupling.core.config import ConfigError
-from coupling.core.material import TARGET_KEYS, MaterialSpec, load_material
+from coupling.core.material import LIBRARY, TARGET_KEYS, MaterialSpec, load_material
 from coupling.studies.calibration import search as S
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -223,7 +223,7 @@ def test_search_fit_needs_a_target_and_cli_needs_parameters(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("name", ["dry_sand", "moist_sand", "common_earth", "gravel", "blasted_overburden"])
+@pytest.mark.parametrize("name", LIBRARY)
 def test_library_materials_have_a_runnable_search(name):
     m = load_material(name)
     assert m.search.parameters and set(m.search_fit_keys()) <= set(TARGET_KEYS)

@@ -11,11 +11,12 @@ material without a search file has not been calibrated yet, and its cases say so
 from __future__ import annotations
 
 import json
+
+from coupling.core.material import LIBRARY as MATERIALS
 from coupling.studies.validation.data import REPO, repo_relative
 from coupling.studies.validation.report import Measured
 from coupling.studies.validation.runner import Context, case_group
 
-MATERIALS = ("dry_sand", "moist_sand", "common_earth", "gravel", "blasted_overburden")
 QUANTITIES = (("repose", "repose_deg", "deg", "angle of repose (poured heap)"),
               ("friction_angle", "friction_angle_deg", "deg", "shear-box peak friction angle"),
               ("bulk_density", "bulk_density_kg_m3", "rel", "bulk density"))
