@@ -195,7 +195,7 @@ def test_library_names_every_material_file():
 @pytest.mark.parametrize("name", LIBRARY)
 def test_library_materials_load_with_cited_targets(name):
     m = load_material(name)
-    assert m.name == name and m.shape.kind == "disc"
+    assert m.name == name and m.shape.kind == ("clump" if name.endswith("_clumps") else "disc")
     for k in ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
               "bulk_density_kg_m3", "bulk_stiffness_Pa"):
         t = getattr(m.targets, k)
@@ -314,6 +314,23 @@ def test_clump_material_builds_and_settles(taichi_runtime):
     # the loose lattice is spaced by the clumps' bounding circles (fill fraction 0.66 here), and its
     # height is raised by that factor, so the bed settles near the aimed 0.2 m (not at 0.66 of it)
     assert b["surface_m"] == pytest.approx(0.2, rel=0.15)
+
+
+def test_clump_shear_box_consolidates_to_its_aimed_height(taichi_runtime):
+    """The shear box of a clump material (two discs of 0.75 r, 0.8 r apart: fill fraction 0.63 of the
+    bounding circle) consolidates near the height it aims at, so its upper half is the box's upper
+    half, not one clump above the split (the ninth session's overlap-guard stop), and it shears to
+    the end of its travel with tau / sigma in the granular range."""
+    from coupling.core.material import replace_section
+    from coupling.studies.calibration.shear import shear_box
+
+    mat = replace_section(with_contact(load_material("dry_sand"), friction=0.6, rolling_friction=0.1),
+                          "shape", kind="clump", members=[[-0.4, 0.0, 0.75], [0.4, 0.0, 0.75]])
+    d = 2.0 * mat.bed.radius_m
+    res = shear_box(mat, 5000.0, length_m=16 * d, height_m=8 * d, inertial=1e-2, seed=1)
+    assert res["height_m"] == pytest.approx(8 * d, rel=0.15)
+    assert res["x_m"][-1] == pytest.approx(res["travel_m"], rel=0.01)
+    assert 0.2 < res["peak_ratio"] < 1.5
 
 
 def test_a_failing_test_keeps_the_others_numbers_and_exits_1(taichi_runtime, tmp_path, monkeypatch, capsys):
