@@ -1,8 +1,10 @@
 # Dry sand of two-disc clumps (elongated grains, aspect 1.53): dry_sand's targets, with the particle shape
 # that discs lack. Calibrated by python -m coupling.calibrate dry_sand_clumps --search --size quick
 # (docs/CALIBRATION.md): repose and bulk density meet their targets, the peak friction angle misses by
-# 0.2 deg (36.2 against 34 +- 2), the residual angle does not (25.6). Calibration tests only: the coupled
-# bed is generated from discs (bed.material refuses clumps), so coupled runs use dry_sand.
+# 0.2 deg (36.2 against 34 +- 2), the residual angle does not (25.6). At --size full the same parameters
+# give repose 28.7, peak 32.5 deg, density 1540 (docs/img/calibration/dry_sand_clumps_full_check.json):
+# calibrate at the size you quote. Calibration tests only: the coupled bed is generated from discs
+# (bed.material refuses clumps), so coupled runs use dry_sand.
 name: dry_sand_clumps
 description: dry, clean quartz sand (loose to medium dense), elongated grains as two-disc clumps
 contact:
