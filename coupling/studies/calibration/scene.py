@@ -71,7 +71,8 @@ def extent_fill_fraction(mat: MaterialSpec) -> float:
 
 
 # A jittered lattice of discs (fill_bed) compacts to about this fraction of its height when settled
-# or consolidated (measured on the disc materials' boxes and beds).
+# or consolidated: the factor the disc boxes have always been filled with (with the clump correction
+# below, the tiny shear box of two-disc clumps at 20 kPa consolidates at 0.150 m of the 0.16 m it aims at).
 LATTICE_COMPACTION = 0.72
 
 
