@@ -11,7 +11,7 @@
 # point to catch the spoil.
 #   python -m coupling.run configs/marion7620_cycle.yaml [--gif]        (~8-12 min on 2 cores)
 run:
-  duration_s: 27.0
+  duration_s: 31.0
   output_interval_s: 0.05
   seed: 11
 mechanism:
@@ -33,7 +33,7 @@ bed:
   disc_radius_m: 0.06               # the cut reaches ~1.5 m, ~13 diameters (docs/RESOLUTION.md: 10-15 for ~10 %)
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0
-  length_m: 36.0                   # ~12 m of drag ahead of the tip, and out under the boom point behind it
+  length_m: 40.0                   # ~16 m of drag ahead of the tip (3.4 bucket lengths to fill), and out under the boom point behind it
   depth_m: 2.5
   behind_teeth_m: 20.0             # the dump happens ~17 m out from where the dig starts
   surface_gap_m: 0.06
@@ -70,8 +70,8 @@ schedule:
       ramp_s: 0.3
       drag_command: 0.9
       hoist_command: -0.7
-    - name: hoist                  # break-out: the hoist takes up its slack and hauls in, the drag eases
-      start_fill_factor: 0.5
+    - name: hoist                  # break-out once the bucket is full (as an operator does): the hoist takes up its
+      start_fill_factor: 0.85      # slack and hauls in, the drag eases
       ramp_s: 0.5
       hoist_command: 1.0
       drag_command: 0.1
