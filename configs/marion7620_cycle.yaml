@@ -11,7 +11,7 @@
 # point to catch the spoil.
 #   python -m coupling.run configs/marion7620_cycle.yaml [--gif]        (~8-12 min on 2 cores)
 run:
-  duration_s: 31.0
+  duration_s: 38.0
   output_interval_s: 0.05
   seed: 11
 mechanism:
@@ -33,9 +33,9 @@ bed:
   disc_radius_m: 0.06               # the cut reaches ~1.5 m, ~13 diameters (docs/RESOLUTION.md: 10-15 for ~10 %)
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0
-  length_m: 40.0                   # ~16 m of drag ahead of the tip (3.4 bucket lengths to fill), and out under the boom point behind it
+  length_m: 44.0                   # 20 m ahead of the tip (the bucket fills in ~3.4 bucket lengths, 15 m, and pushes spoil ahead), out under the boom point behind it
   depth_m: 2.5
-  behind_teeth_m: 20.0             # the dump happens ~17 m out from where the dig starts
+  behind_teeth_m: 24.0             # the dump happens ~15-20 m out from where the dig starts
   surface_gap_m: 0.06
   headroom_m: 9.0                  # room to hoist the loaded bucket clear and tip it
 dem:
