@@ -1,12 +1,14 @@
-# The operating-envelope study (issue 16) on the physical bench dig (configs/bench.yaml: discs of
-# r = 20 mm, the bucket on elastic ropes, Ward-Leonard winches): 3 drag commands x 3 hoist commands of
-# the dig phase, 3 replicates per cell, each 10 s long (about 4 bucket lengths of haul at the dig's
-# rates), on the bench's bed lengthened to 24 m (~29k discs) so that 3 bucket lengths of drag stay on
-# it (the bench's own 12 m bed holds its 2.5 s). A LONG study: 27 runs of roughly 15-20 min each on
-# 2 cores (hours; not yet run in full); run it on a cluster (docs/SWEEPS.md). The small-budget
-# default is configs/envelope_smoke.yaml.
+# The operating-envelope study (issue 16) on the physical dig of the whole-cycle machine
+# (configs/marion7620_cycle.yaml: the chained rigging, the bucket on elastic ropes, Ward-Leonard
+# winches, 7,968 discs of r = 60 mm, the cut ~15 diameters deep): 3 drag commands x 3 hoist commands
+# of the dig phase, 3 replicates per cell. Every run follows the cycle's operator rule (dig until
+# the fill factor reaches 0.85, then hoist out) for the first 14 s: the dig and the break-out, not
+# the carry and dump (a dumped bucket has no energy per bank m3). The bench's apex rigging is not
+# used: with its hoist slack the bucket pitches lip down and dives to the bed's floor within 7 s.
+# 27 runs of about 3 min each on one core: about 45 min on 2 workers (docs/SWEEPS.md gives the
+# measured figures). The small-budget default is configs/envelope_smoke.yaml.
 #   python -m coupling.sweep configs/envelope.yaml [--scheduler tcp://host:8786]
-base_config: bench.yaml               # relative to this file's folder
+base_config: marion7620_cycle.yaml    # relative to this file's folder
 design:
   kind: factorial
   factors:                            # item 1 of schedule.phases is the `dig` phase (key paths into lists)
@@ -26,8 +28,7 @@ responses:                            # sweep.csv's columns (the envelope reads 
   - peaks.F12x_N.value
   - peaks.F12y_N.value
 set:
-  run.duration_s: 10.0
-  bed.length_m: 24.0                  # 3 bucket lengths (13.5 m) of drag ahead of the teeth, and a margin
+  run.duration_s: 14.0                # the dig (full at ~9 s at drag 0.9) and the break-out
   output.plots: false
   output.gif: false
   output.vtk_interval_s: null
@@ -39,9 +40,10 @@ threads_key: run.cpu_threads
 envelope:
   x: schedule.phases.1.drag_command
   y: schedule.phases.1.hoist_command
-  fill_target: 0.5                    # bank m3 / rated capacity; judged at fill_at bucket lengths of drag
-  fill_at: 2                          # a run that did not drag 2 bucket lengths counts with its final fill
-  limits:                             # SI units: upper limits on the peaks over the dig
+  fill_target: 0.8                    # bank m3 / rated capacity, judged at fill_at bucket lengths of drag: large
+  fill_at: 3                          # draglines fill in 2-3 bucket lengths (REFERENCES.md); a run that did not drag
+                                      # 3 bucket lengths counts with its final fill
+  limits:                             # SI units: upper limits on the peaks over the run (dig and break-out)
     max_hoist_tension_N: 1.5e+6       # 3/4 of the hoist drive's stall pull (configs/marion7620_physical.yaml: 2.0 MN)
     max_drag_tension_N: 1.0e+6        # ~0.7 of the drag drive's stall pull (1.4 MN)
     max_boom_foot_force_N: 5.0e+6     # hypot of the boom-foot peaks F12x, F12y (an upper bound of |F12|)

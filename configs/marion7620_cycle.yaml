@@ -9,7 +9,7 @@
 # swings out on the hoist rope toward the boom point, and the drag's pull falls only as it nears it
 # (a Ward-Leonard drive pays out at most at its no-load speed), so the bed reaches out under the boom
 # point to catch the spoil.
-#   python -m coupling.run configs/marion7620_cycle.yaml [--gif]        (~8-12 min on 2 cores)
+#   python -m coupling.run configs/marion7620_cycle.yaml [--gif]        (~4 min on 2 cores)
 run:
   duration_s: 38.0
   output_interval_s: 0.05
@@ -25,15 +25,16 @@ mechanism:
     physical.hoist_chain: {length_m: 4.5, EA_N: 2.0e+8, damping_time_s: 0.005, mass_kg: 1500.0}  # spreader + dump block
     physical.dump_rope: {EA_N: 2.0e+8, damping_time_s: 0.005, length_m: 13.4, lip_local_m: [-1.5, 0.6]}
                                                        # junction -> block -> arch. A rigger sets the dump rope's length
-                                                       # for the carry attitude: 13.8 m carried at 13.6 deg, 13.4 m at
-                                                       # 17.7 deg (15-25 is practice), so the carry angle is set here
+                                                       # for the carry attitude: 13.8 m carried 20 t at 13.6 deg, 13.4 m
+                                                       # at 17.7 deg; the full 40 t bucket carries at 23 deg (15-25 is
+                                                       # practice), so the carry angle is set here
 bucket:
   angle_offset_deg: 0.0
 bed:
-  disc_radius_m: 0.06               # the cut reaches ~1.5 m, ~13 diameters (docs/RESOLUTION.md: 10-15 for ~10 %)
+  disc_radius_m: 0.06               # the cut reaches ~1.8 m, ~15 diameters (docs/RESOLUTION.md: 15 for ~10 %)
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0
-  length_m: 44.0                   # 20 m ahead of the tip (the bucket fills in ~3.4 bucket lengths, 15 m, and pushes spoil ahead), out under the boom point behind it
+  length_m: 44.0                   # 20 m ahead of the tip (the bucket fills in ~3.2 bucket lengths, 15 m, and pushes spoil ahead), out under the boom point behind it
   depth_m: 2.5
   behind_teeth_m: 24.0             # the dump happens ~15-20 m out from where the dig starts
   surface_gap_m: 0.06
