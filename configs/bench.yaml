@@ -1,12 +1,12 @@
 # Acceptance run: python -m coupling.run configs/bench.yaml --gif
 # The physical dig (issue 14): the bucket hangs on elastic, tension-only hoist and drag ropes reeled by
 # Ward-Leonard winch drives (mechanism/physical.py); nothing holds its pitch or its path. The hoist pays
-# out, the bucket lands on its heel and tips onto its floor; the drag hauls it into ~15k discs of
-# r = 20 mm, the hoist paying out faster than the drag pulls its rope out so that the bucket's weight
+# out, the bucket lands on its heel and tips onto its floor; the drag hauls it into ~20k discs of
+# r = 15 mm, the hoist paying out faster than the drag pulls its rope out so that the bucket's weight
 # rests on the bank. Penetration, pitch, fill, rope tensions and any stall are predictions.
-# Sized by the resolution rule of docs/RESOLUTION.md (issue 18): the cut reaches ~0.47 m, about 12
-# disc diameters, not yet the 15 the rule now asks (the run warns; 15 mm would take ~4-5 min); the bed is 12 m x 1.8 m (2.6 cut depths below the cut, 3 m ahead of the teeth'
-# final position) so that the finer discs cost no more than the first version's 30 mm on 17 m x 3.2 m.
+# Sized by the resolution rule of docs/RESOLUTION.md (issue 18): the cut reaches ~0.5 m, about 17
+# disc diameters (the rule asks 15). The bed is 11 m x 1.5 m (about 2 cut depths below the cut,
+# 2 m ahead of the teeth's final position), so that the finer discs fit the 5-minute budget.
 # The prescribed cut of the first version is configs/bench_prescribed.yaml.
 # Sized to finish in under 5 minutes on 2 otherwise idle CPU cores, including JIT and the first bed
 # generation (docs/COUPLING.md gives measured figures).
@@ -23,16 +23,16 @@ mechanism:
 bucket:
   angle_offset_deg: 0.0              # the physical bucket frame has its floor along x
 bed:
-  disc_radius_m: 0.02               # the cut ~12 diameters deep (docs/RESOLUTION.md: 15 for ~10 %)
+  disc_radius_m: 0.015              # the cut ~17 diameters deep (docs/RESOLUTION.md: 15 for ~10 %)
   radius_spread: 0.1
   solid_density_kg_m3: 2200.0        # 2-D packing ~0.84 -> bulk ~1.85 t/m^3 (overburden bank 1.6-2.0)
-  length_m: 12.0
-  depth_m: 1.8
+  length_m: 11.0
+  depth_m: 1.5
   behind_teeth_m: 5.6                # bucket body behind the tooth tip plus a margin
   surface_gap_m: 0.06                # the heel (lowest point of the hanging bucket) clears the settled bed
   headroom_m: 6.0
 dem:
-  k_n_N_m: 5.0e7                     # mean overlap ~0.5 % of r at the floor of the 1.8 m bed (docs/COUPLING.md)
+  k_n_N_m: 5.0e7                     # mean overlap ~0.4 % of r at the floor of the 1.5 m bed (docs/COUPLING.md)
   restitution: 0.3
   friction: 0.5
   k_t_ratio: 0.2857142857142857

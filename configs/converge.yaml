@@ -12,7 +12,7 @@
 # The first bench's ladder (r = 60/30/15 mm on its 17 m x 3.2 m bed) is in docs/RESOLUTION.md, section 3.
 # The prescribed cut's ladder (the first version's bench) is configs/converge_prescribed.yaml.
 base_config: bench.yaml   # relative to this file's folder
-radii_m: [0.04, 0.02, 0.01]
+radii_m: [0.03, 0.015, 0.0075]
 replicates: 3
 duration_s: 2.5
 set:

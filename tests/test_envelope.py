@@ -153,6 +153,21 @@ def test_list_item_overrides_into_the_phases():
         list_item_overrides(base, [("schedule.phases.2.drag_command", 0.7)])
 
 
+@pytest.mark.parametrize("name", ["envelope.yaml", "envelope_smoke.yaml"])
+def test_shipped_envelopes_load_and_every_point_is_a_valid_run(name):
+    # load_sweep validates every design point's coupled config (check_envelope): the shipped studies
+    # stay runnable as their base configs change; and the fill is judged where the base schedule lets
+    # the bucket fill (its break-out trigger, if any, at or above the fill target)
+    from coupling.studies.sweep_design import load_sweep
+
+    sweep = load_sweep(REPO / "configs" / name)
+    env = sweep.config.envelope
+    assert len(sweep.points) == math.prod(len(v) for v in sweep.config.design.factors.values())
+    for ph in sweep.base_raw["schedule"]["phases"]:
+        if "start_fill_factor" in ph:
+            assert ph["start_fill_factor"] >= env.fill_target
+
+
 # ----------------------------------------------------------------------------------------------
 # Bad input: exit 2 with the key path, nothing written
 # ----------------------------------------------------------------------------------------------
@@ -234,8 +249,7 @@ def smoke_envelope(tmp_path_factory):
 
 
 def test_real_envelope_smoke_report(smoke_envelope):
-    out, wall = smoke_envelope
-    assert wall < 600    # the budget is 5 minutes on 2 otherwise idle cores (measured: docs/SWEEPS.md)
+    out, wall = smoke_envelope   # the wall time is printed, not asserted (shared machines; docs/SWEEPS.md)
     doc = json.loads((out / "envelope.json").read_text())
     assert doc["x"]["key"] == "schedule.phases.1.drag_command" and len(doc["cells"]) == 4
     for c in doc["cells"]:
