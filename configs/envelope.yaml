@@ -5,8 +5,10 @@
 # the fill factor reaches 0.85, then hoist out) for the first 14 s: the dig and the break-out, not
 # the carry and dump (a dumped bucket has no energy per bank m3). The bench's apex rigging is not
 # used: with its hoist slack the bucket pitches lip down and dives to the bed's floor within 7 s.
-# 27 runs of about 3 min each on one core: about 45 min on 2 workers (docs/SWEEPS.md gives the
-# measured figures). The small-budget default is configs/envelope_smoke.yaml.
+# 27 runs of about 2 min each on one core (measured: 80 min on 2 workers with another study beside
+# it; docs/SWEEPS.md, "The envelope of the cycle's dig", has the result). In one bed of 3 the fastest
+# cell (drag 0.9, hoist -0.8) pushes spoil off the bed's front end and stops (DEMError; reported and
+# excluded by name). The small-budget default is configs/envelope_smoke.yaml.
 #   python -m coupling.sweep configs/envelope.yaml [--scheduler tcp://host:8786]
 base_config: marion7620_cycle.yaml    # relative to this file's folder
 design:
