@@ -217,3 +217,26 @@ def test_update_reruns_some_cases_and_keeps_the_others(tmp_path, taichi_runtime)
     # --update without --cases, or against a report of the other mode, is refused
     assert main(["--quick", "--out", str(tmp_path), "--update"]) == 2
     assert main(["--out", str(tmp_path), "--cases", "contact", "--update"]) == 2
+
+
+def test_the_cycle_fill_case_finds_its_commands_in_the_envelope_record(tmp_path):
+    # physical.fill_at_3_bucket_lengths is one bed; the envelope cell with the cycle's own dig
+    # commands is an ensemble of other beds, found by matching the commands (not by position)
+    from coupling.studies.validation.physical import envelope_cell_fill
+
+    dig = next(p for p in yaml.safe_load((Path(__file__).resolve().parents[1] / "configs" / "marion7620_cycle.yaml")
+                                         .read_text())["schedule"]["phases"] if p["name"] == "dig")
+    def cell(drag, hoist, mean):
+        return {"settings": {"schedule.phases.1.drag_command": drag, "schedule.phases.1.hoist_command": hoist},
+                "quantities": {"fill_factor_at_3_bucket_lengths": {"mean": mean, "ci_lo": mean - 0.1,
+                                                                   "ci_hi": mean + 0.1, "n": 3}}}
+    rec = tmp_path / "envelope.json"
+    rec.write_text(json.dumps({"cells": [cell(dig["drag_command"] - 0.15, dig["hoist_command"], 0.3),
+                                         cell(dig["drag_command"], dig["hoist_command"], 0.6),
+                                         cell(dig["drag_command"], dig["hoist_command"] + 0.1, 0.9)]}))
+    got = envelope_cell_fill(rec)
+    assert got["envelope_fill_factor_at_3_mean"] == 0.6 and got["envelope_fill_factor_at_3_n"] == 3
+    assert got["envelope_fill_factor_at_3_ci95"] == [0.5, 0.7]
+    rec.write_text(json.dumps({"cells": [cell(dig["drag_command"] - 0.15, dig["hoist_command"], 0.3)]}))
+    assert envelope_cell_fill(rec) == {}
+    assert envelope_cell_fill(tmp_path / "none.json") == {}

@@ -31,7 +31,7 @@ import numpy as np
 
 from coupling.io.files import read_csv
 from coupling.studies.validation import plotting
-from coupling.studies.validation.data import REPO, read_json
+from coupling.studies.validation.data import REPO, read_json, repo_relative
 from coupling.studies.validation.report import Measured
 from coupling.studies.validation.runner import Context, case_group
 
@@ -47,6 +47,34 @@ def _run(ctx: Context, config: str, extra: list[str] = ()) -> Path:
     if rc != 0 or not (out / "summary.json").is_file():
         raise RuntimeError(f"coupling.run exited {rc} for {cfg.name} (run folder {out})")
     return out
+
+
+# the envelope study's record (docs/SWEEPS.md): its cells are the cycle's dig on other beds
+ENVELOPE_RECORD = REPO / "docs" / "img" / "envelope" / "envelope.json"
+
+
+def envelope_cell_fill(path: Path) -> dict:
+    """The envelope record's fill after 3 bucket lengths (mean, 95 % interval, n) for the cell whose
+    dig commands are the cycle's own, as ``envelope_*`` keys; {} without a record or such a cell.
+    The cycle is one bed: the cell is an ensemble of other beds at the same commands."""
+    import yaml
+
+    if not path.is_file():
+        return {}
+    doc = read_json(path)
+    cfg = yaml.safe_load((REPO / "configs" / "marion7620_cycle.yaml").read_text())
+    dig = next((p for p in cfg["schedule"]["phases"] if p.get("name") == "dig"), None)
+    if dig is None:
+        return {}
+    for cell in doc.get("cells", []):
+        st = cell.get("settings", {})
+        if (st.get("schedule.phases.1.drag_command") == dig.get("drag_command")
+                and st.get("schedule.phases.1.hoist_command") == dig.get("hoist_command")):
+            q = cell["quantities"].get("fill_factor_at_3_bucket_lengths", {})
+            return {"envelope_fill_factor_at_3_mean": q.get("mean"),
+                    "envelope_fill_factor_at_3_ci95": [q.get("ci_lo"), q.get("ci_hi")],
+                    "envelope_fill_factor_at_3_n": q.get("n"), "envelope_record": repo_relative(path)}
+    return {}
 
 
 def independent_hanging_residual(model, com_m=None) -> dict:
@@ -148,12 +176,14 @@ def physical(ctx: Context) -> dict[str, Measured]:
     crun_ = {"run": cyc.name, "config": "marion7620_cycle.yaml", "n_discs": cs.get("n_discs")}
     out["physical.carry_angle"] = Measured(cs.get("carry_angle_deg"), dict(crun_, schedule=cs.get("schedule")),
                                            note="" if cs.get("carry_angle_deg") is not None else "the cycle never carried")
+    ens = envelope_cell_fill(ENVELOPE_RECORD)
     out["physical.fill_at_3_bucket_lengths"] = Measured(
         cs.get("fill_factor_at_3_bucket_lengths"),
         dict(crun_, fill_factor_at_1=cs.get("fill_factor_at_1_bucket_length"),
              fill_factor_at_2=cs.get("fill_factor_at_2_bucket_lengths"),
-             bucket_lengths_dragged=cs.get("bucket_lengths_dragged")),
-        note="" if cs.get("fill_factor_at_3_bucket_lengths") is not None else "the cycle dragged under 3 bucket lengths")
+             bucket_lengths_dragged=cs.get("bucket_lengths_dragged"), **ens),
+        note=("" if cs.get("fill_factor_at_3_bucket_lengths") is not None else "the cycle dragged under 3 bucket lengths; ")
+        + ("one bed (seed of the cycle); other beds at the same commands: see envelope_*" if ens else "one bed"))
     out["physical.dumped_fraction"] = Measured(
         cs.get("dumped_fraction"), dict(crun_, final_payload_kg=cs.get("final_payload_kg")),
         note="" if cs.get("dumped_fraction") is not None else "the cycle never dumped")
