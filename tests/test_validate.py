@@ -240,3 +240,17 @@ def test_the_cycle_fill_case_finds_its_commands_in_the_envelope_record(tmp_path)
     rec.write_text(json.dumps({"cells": [cell(dig["drag_command"] - 0.15, dig["hoist_command"], 0.3)]}))
     assert envelope_cell_fill(rec) == {}
     assert envelope_cell_fill(tmp_path / "none.json") == {}
+
+
+def test_the_cycle_fill_is_pooled_over_its_bed_and_the_envelope_beds():
+    from scipy import stats as st
+
+    from coupling.studies.validation.physical import pooled_fill
+
+    vals = [0.82, 0.55, 0.59, 0.63]
+    mean, pool = pooled_fill(vals[0], {"envelope_fill_factor_at_3_values": vals[1:]})
+    assert mean == pytest.approx(np.mean(vals)) and pool["beds"] == 4 and pool["per_bed"] == vals
+    half = st.t.ppf(0.975, 3) * np.std(vals, ddof=1) / 2.0          # t interval, n = 4
+    assert pool["pooled_ci95"] == pytest.approx([np.mean(vals) - half, np.mean(vals) + half])
+    assert pooled_fill(0.7, {}) == (0.7, {"beds": 1, "pooled_ci95": None, "per_bed": [0.7]})   # one bed: no interval
+    assert pooled_fill(None, {}) == (None, {})

@@ -73,8 +73,23 @@ def envelope_cell_fill(path: Path) -> dict:
             q = cell["quantities"].get("fill_factor_at_3_bucket_lengths", {})
             return {"envelope_fill_factor_at_3_mean": q.get("mean"),
                     "envelope_fill_factor_at_3_ci95": [q.get("ci_lo"), q.get("ci_hi")],
-                    "envelope_fill_factor_at_3_n": q.get("n"), "envelope_record": repo_relative(path)}
+                    "envelope_fill_factor_at_3_n": q.get("n"),
+                    "envelope_fill_factor_at_3_values": [float(v) for v in q.get("values") or []],
+                    "envelope_record": repo_relative(path)}
     return {}
+
+
+def pooled_fill(cycle_value, ens: dict) -> tuple[float | None, dict]:
+    """The fill after 3 bucket lengths over every bed there is: the cycle's own and the envelope
+    cell's (the same config and commands, other seeds, the first 14 s of the same run): the mean,
+    its 95 % Student-t interval and n (coupling.studies.ensemble_stats.t_interval)."""
+    from coupling.studies.ensemble_stats import t_interval
+
+    vals = ([float(cycle_value)] if cycle_value is not None else []) + list(ens.get("envelope_fill_factor_at_3_values", []))
+    if not vals:
+        return None, {}
+    t = t_interval(vals)
+    return t["mean"], {"beds": t["n"], "pooled_ci95": t["ci95"], "per_bed": vals}
 
 
 def independent_hanging_residual(model, com_m=None) -> dict:
@@ -176,14 +191,19 @@ def physical(ctx: Context) -> dict[str, Measured]:
     crun_ = {"run": cyc.name, "config": "marion7620_cycle.yaml", "n_discs": cs.get("n_discs")}
     out["physical.carry_angle"] = Measured(cs.get("carry_angle_deg"), dict(crun_, schedule=cs.get("schedule")),
                                            note="" if cs.get("carry_angle_deg") is not None else "the cycle never carried")
+    # one bed is one sample: the case judges the mean over the cycle's bed and the envelope cell's
+    # beds at the cycle's own commands (docs/SWEEPS.md), when that record is there
     ens = envelope_cell_fill(ENVELOPE_RECORD)
+    own = cs.get("fill_factor_at_3_bucket_lengths")
+    pooled, pool = pooled_fill(own, ens)
     out["physical.fill_at_3_bucket_lengths"] = Measured(
-        cs.get("fill_factor_at_3_bucket_lengths"),
-        dict(crun_, fill_factor_at_1=cs.get("fill_factor_at_1_bucket_length"),
+        pooled,
+        dict(crun_, cycle_bed_fill_factor_at_3=own, fill_factor_at_1=cs.get("fill_factor_at_1_bucket_length"),
              fill_factor_at_2=cs.get("fill_factor_at_2_bucket_lengths"),
-             bucket_lengths_dragged=cs.get("bucket_lengths_dragged"), **ens),
-        note=("" if cs.get("fill_factor_at_3_bucket_lengths") is not None else "the cycle dragged under 3 bucket lengths; ")
-        + ("one bed (seed of the cycle); other beds at the same commands: see envelope_*" if ens else "one bed"))
+             bucket_lengths_dragged=cs.get("bucket_lengths_dragged"), **pool, **ens),
+        note=("" if own is not None else "the cycle dragged under 3 bucket lengths; ")
+        + (f"mean over {pool['beds']} beds: the cycle's and the envelope cell's at the same commands"
+           if ens else "one bed (no envelope record)"))
     out["physical.dumped_fraction"] = Measured(
         cs.get("dumped_fraction"), dict(crun_, final_payload_kg=cs.get("final_payload_kg")),
         note="" if cs.get("dumped_fraction") is not None else "the cycle never dumped")
