@@ -18,7 +18,9 @@ drives, its pitch free, coupled to the DEM.
   relative residual of sum F and sum M.
 - Against real machines (full runs only; the figures are not tuned to): ``physical.carry_angle``
   (the floor against the horizontal, lip up, while carrying) and ``physical.fill_at_3_bucket_lengths``
-  from ``configs/marion7620_cycle.yaml``, and ``physical.dumped_fraction``, the share of the payload
+  from ``configs/marion7620_cycle.yaml`` (the mean over the cycle's bed and the beds of the envelope
+  study's cell at the cycle's own dig commands, docs/img/envelope/envelope.json, when that record is
+  there: the record is trusted to be of the current cycle config), and ``physical.dumped_fraction``, the share of the payload
   its dump phase empties (a dump empties the bucket); ``physical.drag_pull_per_stall_pull``, the peak drag
   tension per the drag drive's stall pull, from the bench.
 """
