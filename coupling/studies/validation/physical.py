@@ -65,13 +65,13 @@ def envelope_cell_fill(path: Path) -> dict:
         return {}
     doc = read_json(path)
     cfg = yaml.safe_load((REPO / "configs" / "marion7620_cycle.yaml").read_text())
-    dig = next((p for p in cfg["schedule"]["phases"] if p.get("name") == "dig"), None)
+    k, dig = next(((k, p) for k, p in enumerate(cfg["schedule"]["phases"]) if p.get("name") == "dig"), (None, None))
     if dig is None:
         return {}
     for cell in doc.get("cells", []):
-        st = cell.get("settings", {})
-        if (st.get("schedule.phases.1.drag_command") == dig.get("drag_command")
-                and st.get("schedule.phases.1.hoist_command") == dig.get("hoist_command")):
+        st = cell.get("settings", {})   # the envelope's factors are key paths into the phases list
+        if (st.get(f"schedule.phases.{k}.drag_command") == dig.get("drag_command")
+                and st.get(f"schedule.phases.{k}.hoist_command") == dig.get("hoist_command")):
             q = cell["quantities"].get("fill_factor_at_3_bucket_lengths", {})
             return {"envelope_fill_factor_at_3_mean": q.get("mean"),
                     "envelope_fill_factor_at_3_ci95": [q.get("ci_lo"), q.get("ci_hi")],
