@@ -30,6 +30,24 @@ def test_mohr_coulomb_exact_line():
     assert f["cohesion_se_Pa"] < 1e-6 and f["friction_angle_se_deg"] < 1e-9
 
 
+def test_mohr_coulomb_line_through_the_origin():
+    """c = 0 fit: exact on a cohesionless line; on a cohesive one it is the no-intercept least squares
+    b0 = sum(s t) / sum(s^2), steeper than the free fit's slope, with s_b0 = sqrt(SSR0 / (n - 1) / sum(s^2))."""
+    from coupling.studies.calibration.shear import mohr_coulomb
+
+    s = np.array([5e3, 1e4, 2e4])
+    f = mohr_coulomb(s, s * math.tan(math.radians(33.0)))
+    assert f["friction_angle_origin_deg"] == pytest.approx(33.0, abs=1e-9)
+    assert f["friction_angle_origin_se_deg"] < 1e-9
+    t = 1500.0 + s * math.tan(math.radians(30.0))
+    f = mohr_coulomb(s, t)
+    b0 = np.sum(s * t) / np.sum(s * s)
+    se = math.sqrt(np.sum((t - b0 * s) ** 2) / 2 / np.sum(s * s))
+    assert f["friction_angle_origin_deg"] == pytest.approx(math.degrees(math.atan(b0)), rel=1e-12)
+    assert f["friction_angle_origin_deg"] > f["friction_angle_deg"] == pytest.approx(30.0, abs=1e-9)
+    assert f["friction_angle_origin_se_deg"] == pytest.approx(math.degrees(se / (1 + b0 * b0)), rel=1e-12)
+
+
 def test_mohr_coulomb_standard_errors_closed_form():
     """Ordinary least squares: s^2 = SSR / (n - 2), se_b = s / sqrt(Sxx), se_c = s sqrt(1/n + mean^2 / Sxx)
     (e.g. Montgomery & Runger, Applied Statistics, Sec. 11-4); se_phi = se_b / (1 + b^2) rad."""

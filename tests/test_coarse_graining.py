@@ -82,9 +82,15 @@ def test_welch_and_compare_against_hand_values():
     assert w["diff_ci95"][0] > 0.0                      # resolved: the interval excludes 0
     m = MaterialSpec(name="x")
     assert compare("repose_deg", a, b, m)["pass"] is False       # 3.1 deg > 2 deg
-    assert compare("repose_deg", a, [x + 1.0 for x in a], m)["pass"] is True
+    # equivalence: a 1 deg shift passes only when the interval of the difference lies within 2 deg
+    assert compare("repose_deg", a, [x + 1.0 for x in a], m)["pass"] is False   # bound 1 + 1.73 deg
+    tight = [30.0, 30.1, 29.9]
+    q = compare("repose_deg", tight, [x + 1.0 for x in tight], m)
+    half = stats.t.ppf(0.975, 4) * math.sqrt(2 * np.var(tight, ddof=1) / 3)   # Welch, equal variances: df 4
+    assert q["bound"] == pytest.approx(1.0 + half) and q["pass"] is True
     q = compare("lateral_pressure_Pa", [100.0, 101.0, 99.0], [103.0, 104.0, 102.0], m)
     assert q["rel_diff"] == pytest.approx(0.03) and q["pass"] is False
+    assert q["bound"] == pytest.approx((3.0 + stats.t.ppf(0.975, 4) * math.sqrt(2 / 3)) / 100.0)
     assert compare("K", a, b, m)["pass"] is None
     assert compare("repose_deg", [30.0, float("nan")], b, m)["pass"] is False   # n = 1 at r
 
@@ -195,6 +201,55 @@ def test_cli_runs_one_test_with_its_size(taichi_runtime, tmp_path):
     assert res["quantities"]["lateral_pressure_Pa"]["pass"] is None
     assert [x["heap"]["n_discs"] for x in res["runs"]["r"]] == [16, 16]
     assert [x["heap"]["n_discs"] for x in res["runs"]["r_half"]] == [64, 64]
+    # the default pour is in diameters of each radius: the outlet and drop at r/2 are half r's in metres
+    r0, r1 = res["runs"]["r"][0]["heap"], res["runs"]["r_half"][0]["heap"]
+    assert res["sizes"]["pour"] == "diameters"
+    assert r1["outlet_width_m"] == pytest.approx(0.5 * r0["outlet_width_m"])
+    assert r1["drop_height_m"] == pytest.approx(0.5 * r0["drop_height_m"])
+
+
+def test_reanalyse_rejudges_the_stored_runs(taichi_runtime, tmp_path):
+    """--reanalyse recomputes every quantity from the stored runs: unchanged runs give the same numbers,
+    and a changed stored value moves the mean and the verdict; a missing file exits 2."""
+    from coupling.studies.coarse_graining import main
+
+    out = tmp_path / "cg"
+    main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny",
+          "--replicates", "2", "--tests", "box"])
+    path = out / "coarse_graining.json"
+    before = json.loads(path.read_text())
+    assert main(["--reanalyse", str(path)]) in (0, 1)
+    again = json.loads(path.read_text())
+    q0, q1 = before["quantities"]["bulk_density_kg_m3"], again["quantities"]["bulk_density_kg_m3"]
+    assert q1["r"]["mean"] == pytest.approx(q0["r"]["mean"]) and q1["diff"] == pytest.approx(q0["diff"])
+    runs = again["runs"]
+    for x in runs["r_half"]:                          # make r/2 10 % denser: the density check must fail
+        x["box"]["bulk_density_kg_m3"] *= 1.10
+    path.write_text(json.dumps(again))
+    assert main(["--reanalyse", str(path)]) == 1
+    q2 = json.loads(path.read_text())["quantities"]["bulk_density_kg_m3"]
+    assert q2["r_half"]["mean"] == pytest.approx(1.10 * q0["r_half"]["mean"]) and q2["pass"] is False
+    assert q2["bound"] > 0.05
+    assert main(["--reanalyse", str(tmp_path / "nope.json")]) == 2
+
+
+def test_cli_pour_in_metres_keeps_the_outlet(taichi_runtime, tmp_path):
+    """--pour metres: the hopper's outlet width and drop height at r/2 are r's in metres."""
+    from coupling.studies.coarse_graining import main
+
+    out = tmp_path / "cg"
+    main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny",
+          "--replicates", "2", "--replicates-r", "3", "--tests", "repose", "--heap-discs", "12", "--pour", "metres"])
+    res = json.loads((out / "coarse_graining.json").read_text())
+    # --replicates-r: three beds at r, two at r/2, each counted in its own interval
+    assert [x["seed"] for x in res["runs"]["r"]] == [1, 2, 3] and len(res["runs"]["r_half"]) == 2
+    q = res["quantities"]["repose_deg"]
+    assert len(q["r"]["values"]) == 3 and len(q["r_half"]["values"]) == 2
+    assert res["replicates_r"] == 3 and res["replicates"] == 2
+    r0, r1 = res["runs"]["r"][0]["heap"], res["runs"]["r_half"][0]["heap"]
+    assert res["sizes"]["pour"] == "metres"
+    assert r1["outlet_width_m"] == pytest.approx(r0["outlet_width_m"])
+    assert r1["drop_height_m"] == pytest.approx(r0["drop_height_m"])
 
 
 @pytest.mark.parametrize("args, key", [
@@ -204,6 +259,8 @@ def test_cli_runs_one_test_with_its_size(taichi_runtime, tmp_path):
     (["--tests", "repose,sieve"], "tests"),
     (["--heap-discs", "5"], "heap_discs"),
     (["--box-diameters", "2", "30"], "box_diameters"),
+    (["--pour", "furlongs"], "pour"),
+    (["--replicates-r", "1"], "replicates_r"),
 ])
 def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, key):
     from coupling.studies.coarse_graining import main

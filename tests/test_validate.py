@@ -101,7 +101,36 @@ def test_a_raising_group_is_reported_as_error_and_the_run_goes_on(tmp_path):
     text = markdown(list(res.values()), {"mode": "test"}, tmp_path, tmp_path)
     for cid in res:
         assert f"### {cid}" in text
-    assert "**1 of 4 cases pass**" in text
+    assert "**1 of 4 validation cases pass**" in text
+
+
+def test_consistency_checks_are_counted_and_listed_apart_from_validation(tmp_path):
+    """A reference of kind consistency: its case is not counted among the validation cases, it sits in
+    its own table below the validation table, and its section says it is not validation."""
+    from coupling.studies.validation.report import evaluate
+
+    val = Reference.from_dict("v.a", dict(source="s", compare="value", rel_tol=0.01))
+    con = Reference.from_dict("c.b", dict(source="s", compare="value", rel_tol=0.01, kind="consistency"))
+    assert val.kind == "validation" and con.kind == "consistency"
+    rs = [evaluate("v.a", "validated", "v", Measured(1.0, reference_value=2.0), val),
+          evaluate("c.b", "repeats an input", "c", Measured(2.0, reference_value=2.0), con)]
+    assert [r.kind for r in rs] == ["validation", "consistency"]
+    text = markdown(rs, {"mode": "test"}, tmp_path, tmp_path)
+    assert "**0 of 1 validation cases pass**" in text and "**1 of 1 consistency checks hold.**" in text
+    i_val, i_con = text.index("## Validation"), text.index("## Consistency checks (not validation)")
+    assert i_val < text.index("[v.a](#va)") < i_con < text.index("[c.b](#cb)")
+    assert "consistency check, not validation" in text.split("### c.b")[1]
+    assert "consistency check" not in text.split("### v.a")[1].split("### c.b")[0]
+    with pytest.raises(ValueError, match="kind"):
+        Reference.from_dict("x", dict(source="s", compare="value", rel_tol=0.01, kind="vibes"))
+
+
+def test_the_prescribed_rope_rates_are_consistency_checks():
+    """Issue 15: the paper cases that check the prescribed rope rates repeat an input."""
+    refs = load_references(REFS)
+    for cid in ("paper.hoist_rate_change", "paper.drag_rate_change", "physical.min_rope_tension"):
+        assert refs[cid].kind == "consistency"
+    assert refs["paper.closure_error"].kind == "validation"
 
 
 def test_area_fraction_of_a_hexagonal_lattice():

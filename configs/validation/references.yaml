@@ -27,18 +27,21 @@ paper.alpha6:
   unit: rad/s^2
   why_tolerance: "same sign and within a factor 3, geometry reconstructed as for alpha4"
 paper.hoist_rate_change:
+  kind: consistency   # repeats an input: the hoist acceleration is prescribed (Table 1)
   source: "Paper Table 1: linear hoist acceleration r4'' = 0.01 m/s^2, held over the run (Delta r4' = r4'' T)"
   compare: value
   rel_tol: 0.02
   unit: m/s
   why_tolerance: "the prescribed motion must be followed; 2% covers the finite-difference rate of the recorded rope length"
 paper.drag_rate_change:
+  kind: consistency   # repeats an input: the drag acceleration is prescribed (Table 1)
   source: "Paper Table 1: linear drag acceleration r6'' = -0.03 m/s^2, held over the run (Delta r6' = r6'' T)"
   compare: value
   rel_tol: 0.02
   unit: m/s
   why_tolerance: "as for the hoist rope"
 paper.hoist_speed_peak:
+  kind: consistency   # repeats an input: the peak hoist speed is the prescribed initial speed plus the prescribed acceleration times the run, compared with the paper's text
   source: "Paper Sec. 5 body: 'the linear change in both drag and hoist ropes are 0.85 m/sec and 0.75 m/sec, respectively' (hoist 0.75 m/s)"
   compare: value
   value: 0.75
@@ -46,6 +49,7 @@ paper.hoist_speed_peak:
   unit: m/s
   why_tolerance: "Table 1 gives the hoist speed as 0.5-0.7 m/s; 20% spans the table's range against the body's figure"
 paper.drag_speed_peak:
+  kind: consistency   # repeats an input: the peak drag speed is the prescribed initial speed plus the prescribed acceleration times the run, compared with the paper's text
   source: "Paper Sec. 5 body: drag rope 0.85 m/s (same sentence); Table 1: drag speed -0.7 to -0.5 m/s"
   compare: value
   value: 0.85
@@ -141,24 +145,27 @@ contact.bed_wall_force:
 
 # ---------------------------------------------------------------- 3. granular behaviour
 granular.repose_no_rolling:
+  kind: consistency   # judged against a band chosen by us (no published value for this contact law)
   source: "Trend, not a single published value: without rolling resistance frictional discs or spheres form shallow heaps, the angle rising with sliding friction (Zhou, Xu, Yu & Zulli, Phys. Rev. E 64, 021301, 2001; Ai, Chen, Rotter & Ooi, Powder Technol. 206, 269, 2011)"
   compare: range
   range: [10.0, 30.0]
   unit: deg
   why_tolerance: "a band, chosen by us, around the shallow heaps reported for round particles without rolling resistance; we do not know a published 2-D value for this exact contact law"
 granular.repose_bench:
-  source: "Trend: rolling resistance raises the angle of repose above the no-rolling value (Zhou et al. 2001, PRE 64, 021301; Ai et al. 2011, Powder Technol. 206, 269, EPSD model); the angle of repose of dry cohesionless soils is about 30-40 deg"
+  source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): dry common earth 20-45 deg, the lowest of the handbook's overburden-like soils (moist earth 25-45, gravel 30-50); the bench's soil stands for overburden"
   compare: range
-  range: [12.0, 40.0]
+  range: [20.0, 45.0]
   unit: deg
-  why_tolerance: "band chosen by us: from the low no-rolling heaps up to the natural-soil range; mu_r = 0.05 is weak, so this heap may sit near the no-rolling angle"
+  why_tolerance: "the cited range itself (issue 15: repose cases use the cited ranges, not bands of our own); the bench's material is not a calibrated library material"
 granular.repose_rolling:
+  kind: consistency   # judged against a band chosen by us
   source: "Trend: rolling resistance raises the angle of repose (Zhou et al. 2001, PRE 64, 021301; Ai et al. 2011, Powder Technol. 206, 269, EPSD model); angles of natural cohesionless soils 30-40 deg"
   compare: range
   range: [18.0, 40.0]
   unit: deg
   why_tolerance: "band chosen by us from the trend and the natural-soil range"
 granular.repose_increase:
+  kind: consistency   # a trend with a threshold chosen by us
   source: "Trend: rolling resistance raises the angle of repose (Zhou et al. 2001, PRE 64, 021301, Figs. on rolling friction; Ai et al. 2011)"
   compare: lower_bound
   value: 2.0
@@ -255,12 +262,14 @@ physical.work_on_bed:
   unit: J
   why_tolerance: "two discretisations of one integral (the DEM evaluates the body's velocity at its own substep, the front end averages the step's start and end): they differ by O(dt)"
 physical.min_rope_tension:
+  kind: consistency   # holds by construction: the rope law clips at zero
   source: "Tension-only ropes: a rope cannot push (issue 14); the rope law T = max(0, EA/L (s + eta s')) clips at zero (consistency check)"
   compare: lower_bound
   value: 0.0
   unit: N
   why_tolerance: "exact: any negative row is a bug"
 physical.pitch_change:
+  kind: consistency   # a behaviour threshold chosen by us (the pitch is free), not a measured reference
   source: "Issue 14: with no holding torque the pitch follows from the moment balance of the ropes, the weight and the bed, so it must move by itself during the dig (a held pitch would give 0)"
   compare: lower_bound
   value: 1.0
@@ -273,12 +282,14 @@ physical.hanging_statics:
   unit: "(of W R)"
   why_tolerance: "the issue's 1e-6 relative"
 physical.drag_pull_per_stall_pull:
+  kind: consistency   # holds by construction: the drive's current limit caps its pull
   source: "The drive cannot pull more than its stall pull in steady state (Ward-Leonard current limit, mechanism/motors.py); rope snatch can exceed it briefly"
   compare: upper_bound
   value: 1.1
   unit: "-"
   why_tolerance: "10 % for dynamic snatch over the current limit"
 physical.carry_angle:
+  kind: consistency   # repeats an input: the dump rope's length was set for this band
   source: "REFERENCES.md, dragline operation: an acceptable carry angle (bucket floor to horizontal, lip up) is about 15-25 deg (rigging practice). Consistency check for the cycle's chained rigging: its dump rope length was set for this band (13.8 m carried at 13.6 deg, so 13.4 m is shipped), as a rigger sets it; it checks that the rigging carries as set, not a prediction"
   compare: range
   range: [15.0, 25.0]
@@ -328,6 +339,12 @@ convergence.coarse_graining_repose:
   why_tolerance: "issue 18: 2 deg; the whole interval must lie inside it (the two shown to agree)"
 convergence.coarse_graining_friction_angle:
   source: "issue 18, Must show (Coarse-graining): the same shear-box peak friction angle within 2 deg at r and r/2 (python -m coupling.studies.coarse_graining); measured: the bound of the 95 % Welch interval of the difference"
+  compare: upper_bound
+  value: 2.0
+  unit: deg
+  why_tolerance: "issue 18: 2 deg; the whole interval must lie inside it"
+convergence.coarse_graining_friction_angle_origin:
+  source: "issue 18, Must show (Coarse-graining): the same shear-box peak friction angle within 2 deg at r and r/2, here of the Mohr-Coulomb line through the origin (c = 0), the friction angle of a cohesionless soil (Das 2010: c' = 0 for clean sand); the same boxes as the free fit's case; measured: the bound of the 95 % Welch interval of the difference"
   compare: upper_bound
   value: 2.0
   unit: deg

@@ -1,6 +1,8 @@
 """``python -m coupling.studies.coarse_graining MATERIAL [--out DIR] [--size tiny|quick]
-[--replicates N] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]
-[--heap-discs N]``:
+[--replicates N] [--replicates-r M] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]
+[--heap-discs N] [--pour diameters|metres]``,
+or ``python -m coupling.studies.coarse_graining --reanalyse DIR/coarse_graining.json`` (judge a finished
+study again from its stored runs and redraw its figure):
 does the bulk response of a material stay the same when its discs are halved by the coarse-graining
 rule (issue 18)?  ``--tests`` runs some of the three tests (the others' quantities are "not run");
 ``--box-diameters`` sets the box bed in diameters of r (a box 20 diameters wide is too narrow for its
@@ -10,19 +12,29 @@ For one material file (``configs/materials/NAME.yaml``) the bulk response is mea
 mean radius r and at r / 2, the second material being ``with_bed(mat, radius_m=r / 2)``, whose contact
 law already follows the rule p(r) = p_ref (r / r_ref)^n of its ``coarse_graining`` section
 (:class:`coupling.core.material.CoarseGrainingSection`: n = 0 for k_n, n = 1 for cohesion in 2-D).
-Each radius gets N independent replicates (seeds 1..N; the beds at the two radii are different draws).
+Each radius gets N independent replicates (seeds 1..N; the beds at the two radii are different draws);
+``--replicates-r M`` gives the radius r M of them instead (seeds 1..M): its beds are the cheaper (a
+quarter of the discs of the fixed-size tests) and they scatter more, so that more of them narrow the
+interval of the difference for the least cost (Neyman allocation, n_i ~ s_i / sqrt(cost_i)).
 
 Quantities (one value per replicate and radius):
 
 1. ``repose_deg``: poured heap (:func:`coupling.studies.calibration.repose.poured_heap`), mean of the
    two flank fits.  The heap's PHYSICAL size is fixed: at r / 2 it has (r / r_2)^2 = 4 times the
-   discs, so that its height and the gravity stresses in it are those of the heap at r, and the pour
-   too: the hopper's outlet width and drop height are the same in metres (16 and 6 diameters at
-   r / 2 for 8 and 3 at r; :func:`heap`).
+   discs, so that its height and the gravity stresses in it are those of the heap at r.  The pour
+   (``--pour``, :data:`POURS`) is by default the calibration's own, in diameters of each radius
+   (outlet 8 d, drop 3 d): a slow feed whose avalanches are a few grains thick at both radii.  With
+   ``--pour metres`` the outlet and drop are the same in metres (16 and 6 diameters at r / 2): then the
+   fine heap is fed 2^1.5 faster in its own grain units (Beverloo's W^1.5 in 2-D) and its surface
+   flows are twice as many grains thick, which lowers the angle they stop at (Pouliquen 1999,
+   h_stop(theta) / d); measured in docs/RESOLUTION.md, section 6.
 2. ``friction_angle_deg`` and ``cohesion_Pa``: the peak Mohr-Coulomb line of the direct shear box
    (:func:`coupling.studies.calibration.shear.shear_series`) at the file's ``tests.normal_stresses_Pa``.
    The stress is imposed, so the box is sized in diameters of each radius (as the calibration's
-   ``SIZES``) and holds the same number of discs at both radii.
+   ``SIZES``) and holds the same number of discs at both radii.  ``friction_angle_origin_deg``: the
+   same boxes' peak line through the origin (c = 0), the friction angle of a cohesionless material
+   (:func:`coupling.studies.calibration.shear.mohr_coulomb`); over three stresses a few kPa apart the
+   free intercept trades off against the slope and scatters the free fit's angle between beds.
 3. ``lateral_pressure_Pa``, ``K`` and ``bulk_density_kg_m3``: a box bed of FIXED physical width and
    height (:func:`coupling.studies.calibration.density.settled_box`, 4x the discs at r / 2).  Over a
    window after settling the horizontal force per metre of depth F_h [N/m] of the discs on each side
@@ -41,11 +53,12 @@ Quantities (one value per replicate and radius):
 Statistics per quantity and radius: mean, std (ddof 1), 95 % Student-t interval and n over the finite
 replicates (:func:`coupling.studies.ensemble_stats.t_interval`); the difference mean(r / 2) - mean(r),
 its 95 % Welch interval (Welch-Satterthwaite degrees of freedom) and Welch's t-test p
-(``scipy.stats.ttest_ind(equal_var=False)``).  Verdict: pass when |difference| <= tolerance
-(``TOLERANCES``: 2 deg for the angles, 2 % of the value at r for the lateral pressure, 3 % for the
-bulk density, max(25 % of |c(r)|, 5 % of the largest normal stress) for the cohesion intercept); the
-tolerance is on the difference of the means, so a pass with a wide interval says "no difference
-resolved", read it with the interval.  ``K`` and the floor stress are reported, not judged.
+(``scipy.stats.ttest_ind(equal_var=False)``).  Verdict: pass when the whole 95 % interval of the
+difference lies within +-tolerance (``TOLERANCES``: 2 deg for the angles, 2 % of the value at r for
+the lateral pressure, 3 % for the bulk density, max(25 % of |c(r)|, 5 % of the largest normal stress)
+for the cohesion intercept), i.e. when the two radii are shown to agree, as the validation cases
+``convergence.coarse_graining_*`` judge it; a difference of the means inside the tolerance with a
+wider interval fails ("not shown").  ``K`` and the floor stress are reported, not judged.
 
 ``--cohesion-exponent X`` replaces ``coarse_graining.cohesion_exponent`` (X = 0: the cohesion force
 does not scale with r, which doubles the tensile strength of the bed at r / 2; the study must then
@@ -78,12 +91,16 @@ SIZES = {
                  wall_window_s=0.02, wall_samples=4),        # the tests' smoke run: numbers not meaningful
     "quick": dict(heap_discs=300, shear_d=(24, 10), travel_d=8.0, inertial=2e-3, box_d=(20, 15),
                   wall_window_s=0.5, wall_samples=100),
+    # the calibration's full shear box (coupling.studies.calibration.run.SIZES["full"])
+    "full": dict(heap_discs=1200, shear_d=(36, 14), travel_d=8.0, inertial=1e-3, box_d=(40, 30),
+                 wall_window_s=0.5, wall_samples=100),
 }
 # quantity -> (kind, tolerance): "abs" in its units, "rel" a fraction of the value at r;
 # cohesion's is computed (:func:`_cohesion_tolerance`); None: reported, not judged
 TOLERANCES = {
     "repose_deg": ("abs", 2.0),
     "friction_angle_deg": ("abs", 2.0),
+    "friction_angle_origin_deg": ("abs", 2.0),
     "cohesion_Pa": ("abs", None),
     "lateral_pressure_Pa": ("rel", 0.02),
     "bulk_density_kg_m3": ("rel", 0.03),
@@ -93,6 +110,7 @@ TOLERANCES = {
 DEFINITIONS = {
     "repose_deg": "poured heap of fixed physical size (4x the discs at r/2), mean of both flank fits [deg]",
     "friction_angle_deg": "peak Mohr-Coulomb angle of the direct shear box at tests.normal_stresses_Pa [deg]",
+    "friction_angle_origin_deg": "peak Mohr-Coulomb angle of the same boxes, the line through the origin (c = 0) [deg]",
     "cohesion_Pa": "intercept of the peak Mohr-Coulomb line of the shear box [Pa]",
     "lateral_pressure_Pa": "time-averaged horizontal force per metre on a side wall / bed height, mean of "
                            "both walls, box bed of fixed physical size [Pa, discs 1 m thick]",
@@ -167,13 +185,14 @@ def box_bed(mat, *, width_m: float, height_m: float, seed: int, window_s: float,
 
 
 OUTLET_D, DROP_D = 8.0, 3.0      # poured_heap's defaults, in mean diameters of the radius r
+# the hopper's outlet and drop held in diameters of each radius (default), or in metres of r's
+POURS = ("diameters", "metres")
 
 
 def heap(mat, *, n_discs: int, seed: int, scale: float = 1.0) -> dict:
-    """A poured heap; ``scale`` = r / r_mat multiplies the outlet width and the drop height in
-    diameters, so that the pour is the same in metres (the same outlet, flow rate and fall height) as
-    the heap at r: a pour scaled in diameters would halve the outlet at r / 2, cut the flow rate by
-    2^1.5 (Beverloo's W^1.5 in 2-D) and halve the fall, a rate effect, not the rule."""
+    """A poured heap with the outlet ``OUTLET_D * scale`` and the drop ``DROP_D * scale`` mean diameters
+    of ``mat``'s radius: ``scale`` = 1 pours in diameters (the default ``--pour``), ``scale`` = r / r_mat
+    the same pour in metres as the heap at r (module docstring, item 1)."""
     from coupling.studies.calibration import repose
 
     h = repose.poured_heap(mat, n_discs=n_discs, seed=seed, outlet_diameters=OUTLET_D * scale,
@@ -191,6 +210,7 @@ def shear(mat, *, size: dict, seed: int) -> dict:
                         height_m=size["shear_d"][1] * d, seed=seed, inertial=size["inertial"],
                         travel_d=size["travel_d"])
     return {"friction_angle_deg": s["peak"]["friction_angle_deg"], "cohesion_Pa": s["peak"]["cohesion_Pa"],
+            "friction_angle_origin_deg": s["peak"]["friction_angle_origin_deg"],
             "friction_angle_se_deg": s["peak"]["friction_angle_se_deg"], "cohesion_se_Pa": s["peak"]["cohesion_se_Pa"],
             "residual_friction_angle_deg": s["residual"]["friction_angle_deg"],
             "peak_ratio": [r["peak_ratio"] for r in s["runs"]], "sigma_Pa": s["peak"]["sigma_Pa"],
@@ -251,12 +271,16 @@ def compare(name: str, at_r, at_half, mat) -> dict:
     if w["diff"] is None or sr["n"] < 2 or sh["n"] < 2:
         out["pass"], out["note"] = False, f"fewer than 2 finite replicates (n = {sr['n']} at r, {sh['n']} at r/2)"
         return out
+    # equivalence: the whole 95 % Welch interval of the difference lies within +-tolerance (the two radii
+    # shown to agree, not merely not shown to differ); its bound max(|lo|, |hi|) is kept as "bound"
+    lo, hi = w["diff_ci95"]
+    bound = max(abs(lo), abs(hi))
     if kind == "rel":
-        rel = abs(w["diff"]) / abs(sr["mean"]) if sr["mean"] else math.inf
+        scale = abs(sr["mean"]) if sr["mean"] else math.nan
         out["rel_diff"] = w["diff"] / sr["mean"] if sr["mean"] else None
-        out["pass"] = bool(rel <= tol)
-    else:
-        out["pass"] = bool(abs(w["diff"]) <= tol)
+        bound = bound / scale if math.isfinite(scale) else math.inf
+    out["bound"] = bound
+    out["pass"] = bool(bound <= tol)
     return out
 
 
@@ -318,12 +342,17 @@ def _attempt(log, tag: str, what: str, fn, line) -> dict:
 TESTS = ("repose", "shear", "box")
 
 
-def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohesion_exponent=None,
-              tests=TESTS, box_d=None, heap_discs=None, log=print) -> dict:
+def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, replicates_r: int | None = None,
+              cohesion_exponent=None,
+              tests=TESTS, box_d=None, heap_discs=None, pour: str = "diameters", log=print) -> dict:
     """Measure every quantity at r and r / 2 on ``replicates`` seeds, write the JSON and figure;
     ``tests`` picks some of :data:`TESTS` (the others' quantities are reported as not run), ``box_d``
-    replaces the size's box bed (width, height) in mean diameters of r."""
+    replaces the size's box bed (width, height) in mean diameters of r, ``pour`` is one of :data:`POURS`."""
     validate_args(size, replicates, 1)
+    n_r = replicates if replicates_r is None else replicates_r
+    validate_args(size, n_r, 1)
+    if pour not in POURS:
+        raise ConfigError([f"pour: {pour!r} (allowed: {', '.join(POURS)})"])
     cfg = dict(SIZES[size])
     if box_d is not None:
         cfg["box_d"] = tuple(float(x) for x in box_d)
@@ -336,18 +365,22 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohes
                "wall_s": 0.0, "status": "not run"}
     t_all = time.perf_counter()
     runs = {"r": [], "r_half": []}
-    for seed in range(1, replicates + 1):
+    for seed in range(1, max(replicates, n_r) + 1):
         for key, m in (("r", m_r), ("r_half", m_h)):
+            if seed > (n_r if key == "r" else replicates):
+                continue
             rr = m.bed.radius_m
             n_heap = int(round(cfg["heap_discs"] * (r / rr) ** 2))
             tag = f"coarse_graining: {key} = {rr:g} m, seed {seed}"
             h = dict(skipped) if "repose" not in tests else _attempt(
-                log, tag, "heap", lambda: heap(m, n_discs=n_heap, seed=seed, scale=r / rr),
+                log, tag, "heap", lambda: heap(m, n_discs=n_heap, seed=seed,
+                                                   scale=r / rr if pour == "metres" else 1.0),
                          lambda h: f"heap {h['mean_deg']:.2f} deg ({h['n_discs']} discs, {h['status']}, "
                                    f"{h['wall_s']:.1f} s)")
             s = dict(skipped) if "shear" not in tests else _attempt(
                 log, tag, "shear box", lambda: shear(m, size=cfg, seed=seed),
                          lambda s: f"shear box phi {s['friction_angle_deg']:.2f} deg, c {s['cohesion_Pa']:.0f} Pa, "
+                                   f"phi through the origin {s['friction_angle_origin_deg']:.2f} deg, "
                                    f"I_max {s['inertial_number_max']:.2g} ({s['n_discs']} discs x "
                                    f"{len(s['sigma_Pa'])} stresses, {s['wall_s']:.1f} s)")
             b = dict(skipped) if "box" not in tests else _attempt(
@@ -358,13 +391,7 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohes
                                    f"{b['bulk_density_kg_m3']:.0f} kg/m^3 ({b['n_discs']} discs, {b['wall_s']:.1f} s)")
             runs[key].append({"seed": seed, "radius_m": rr, "heap": h, "shear": s, "box": b})
 
-    def values(key, q):
-        src = {"repose_deg": ("heap", "mean_deg"), "friction_angle_deg": ("shear", "friction_angle_deg"),
-               "cohesion_Pa": ("shear", "cohesion_Pa")}.get(q, ("box", q))
-        return [float(x[src[0]].get(src[1], math.nan)) for x in runs[key]]
-
-    quantities = {q: compare(q, values("r", q), values("r_half", q), m_r) for q in TOLERANCES}
-    judged = {q: v["pass"] for q, v in quantities.items() if v["pass"] is not None}
+    quantities, judged = judge(runs, m_r)
     wall = {k: [{"seed": x["seed"], "heap_s": x["heap"]["wall_s"], "shear_s": x["shear"]["wall_s"],
                  "box_s": x["box"]["wall_s"]} for x in v] for k, v in runs.items()}
     failed = [f"{k} seed {x['seed']} {t}: {x[t]['error']}" for k, v in runs.items() for x in v
@@ -372,12 +399,13 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohes
     g = m_r.coarse_graining
     result = _clean({
         "material": m_r.name, "size": size, "tests": [x for x in TESTS if x in tests], "replicates": replicates, "seeds": list(range(1, replicates + 1)),
+        "replicates_r": n_r, "seeds_r": list(range(1, n_r + 1)),
         "radius_m": {"r": r, "r_half": m_h.bed.radius_m},
         "rule": {"reference_radius_m": g.reference_radius_m, "k_n_exponent": g.k_n_exponent,
                  "cohesion_exponent": g.cohesion_exponent,
                  "cohesion_exponent_overridden": cohesion_exponent is not None,
                  "contact_r": m_r.contact_at(), "contact_r_half": m_h.contact_at()},
-        "sizes": {**cfg, "heap_discs_r_half": int(round(cfg["heap_discs"] * 4)), "box_m": [W, H]},
+        "sizes": {**cfg, "heap_discs_r_half": int(round(cfg["heap_discs"] * 4)), "box_m": [W, H], "pour": pour},
         "quantities": quantities, "pass": judged, "all_pass": bool(all(judged.values()) and not failed),
         "failed_runs": failed,
         "runs": runs, "run_wall_s": wall, "wall_s": time.perf_counter() - t_all,
@@ -395,6 +423,46 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, cohes
     return result
 
 
+def _values(runs: dict, key: str, q: str) -> list[float]:
+    """The replicates' values of quantity ``q`` at radius ``key`` ("r" or "r_half"), NaN where a run
+    did not measure it (not run, failed, or an older record without the quantity)."""
+    src = {"repose_deg": ("heap", "mean_deg"), "friction_angle_deg": ("shear", "friction_angle_deg"),
+           "friction_angle_origin_deg": ("shear", "friction_angle_origin_deg"),
+           "cohesion_Pa": ("shear", "cohesion_Pa")}.get(q, ("box", q))
+    out = []
+    for x in runs[key]:
+        v = x[src[0]].get(src[1])
+        out.append(math.nan if v is None else float(v))
+    return out
+
+
+def judge(runs: dict, mat) -> tuple[dict, dict]:
+    """Every quantity's statistics and verdict (:func:`compare`) from the stored runs, and the judged
+    verdicts alone."""
+    quantities = {q: compare(q, _values(runs, "r", q), _values(runs, "r_half", q), mat) for q in TOLERANCES}
+    return quantities, {q: v["pass"] for q, v in quantities.items() if v["pass"] is not None}
+
+
+def reanalyse(path: Path) -> dict:
+    """Judge a finished study's JSON again from its stored runs (the current statistics and verdicts),
+    rewrite it and its figure beside it, atomically; the runs themselves are not touched."""
+    import json
+
+    from coupling.core.material import _validate
+    from coupling.io.files import atomic_write_json
+
+    path = Path(path)
+    d = json.loads(path.read_text())
+    mat = _validate(d["material_spec"])
+    quantities, judged = judge(d["runs"], mat)
+    d["quantities"], d["pass"] = _clean(quantities), judged
+    d["all_pass"] = bool(all(judged.values()) and not d.get("failed_runs"))
+    d.setdefault("replicates_r", d.get("replicates"))
+    figure(d, path.with_suffix(".png"))
+    atomic_write_json(path, d, allow_nan=False)
+    return d
+
+
 def figure(result: dict, path: Path) -> Path:
     """One panel per quantity: each replicate (small points) and the mean with its 95 % interval at
     r and r / 2, the verdict in the title."""
@@ -405,8 +473,9 @@ def figure(result: dict, path: Path) -> Path:
 
     from coupling.io.files import atomic_savefig
 
-    qs = list(result["quantities"])
-    ncol = 4
+    qs = [q for q, v in result["quantities"].items()          # the quantities this study measured
+          if any(x is not None for k in ("r", "r_half") for x in v[k].get("values", []))] or list(result["quantities"])
+    ncol = min(4, len(qs))
     nrow = (len(qs) + ncol - 1) // ncol
     fig, axes = plt.subplots(nrow, ncol, figsize=(2.7 * ncol, 2.9 * nrow + 0.4), squeeze=False)
     for ax in axes.flat[len(qs):]:
@@ -424,15 +493,19 @@ def figure(result: dict, path: Path) -> Path:
                             color="C0" if i == 0 else "C1", capsize=4)
         verdict = {True: "pass", False: "FAIL", None: "reported"}[v["pass"]]
         p = f"p={v['p']:.2g}" if v.get("p") is not None else "p=n/a"
-        ax.set_title(f"{q}\n{verdict}, {p}", fontsize=8)
+        bnd = v.get("bound")
+        bnd = "" if bnd is None or v["pass"] is None else (
+            f", |diff| <= {100 * bnd:.1f} %" if v.get("tolerance_kind") == "rel" else f", |diff| <= {bnd:.2g}")
+        ax.set_title(f"{q}\n{verdict}, {p}{bnd}", fontsize=8)
         ax.set_xticks([0, 1])
         ax.set_xticklabels([f"r={result['radius_m']['r']:g}", f"r/2={result['radius_m']['r_half']:g}"], fontsize=7)
         ax.set_xlim(-0.5, 1.5)
         ax.tick_params(axis="y", labelsize=7)
     rule = result["rule"]
     fig.suptitle(f"{result['material']}: coarse graining r -> r/2 (k_n exponent {rule['k_n_exponent']:g}, "
-                 f"cohesion exponent {rule['cohesion_exponent']:g}), {result['replicates']} seeds, "
-                 f"mean and 95 % t interval", fontsize=9)
+                 f"cohesion exponent {rule['cohesion_exponent']:g}), {result.get('replicates_r', result['replicates'])} / {result['replicates']} seeds at r / r/2,\n"
+                 f"mean and 95 % t interval; pass: the 95 % Welch interval of the difference within the tolerance",
+                 fontsize=8)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
@@ -443,10 +516,15 @@ def figure(result: dict, path: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m coupling.studies.coarse_graining",
                                 description=__doc__.splitlines()[0])
-    p.add_argument("material", help="configs/materials/NAME.yaml, another path, or a bare NAME")
+    p.add_argument("material", nargs="?", help="configs/materials/NAME.yaml, another path, or a bare NAME")
+    p.add_argument("--reanalyse", type=Path, default=None, metavar="JSON",
+                   help="judge a finished study's coarse_graining.json again from its stored runs and redraw "
+                        "its figure (no run)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/coarse_graining/NAME)")
     p.add_argument("--size", default="quick", help=f"one of {', '.join(SIZES)} (tiny: the tests' smoke run)")
     p.add_argument("--replicates", type=int, default=3, help="seeds per radius (>= 2, default 3)")
+    p.add_argument("--replicates-r", type=int, default=None,
+                   help="seeds at r if not --replicates (its beds are cheaper and scatter more)")
     p.add_argument("--threads", type=int, default=1, help="Taichi CPU threads (default 1)")
     p.add_argument("--cohesion-exponent", type=float, default=None,
                    help="replace the material's coarse_graining.cohesion_exponent (0: a wrong rule to detect)")
@@ -456,8 +534,23 @@ def main(argv: list[str] | None = None) -> int:
                    help="box bed width and height in mean diameters of r (default the size's)")
     p.add_argument("--heap-discs", type=int, default=None,
                    help="discs of the poured heap at r (4x at r/2; default the size's)")
+    p.add_argument("--pour", default="diameters",
+                   help="the hopper's outlet and drop held in diameters of each radius (default) or in metres")
     a = p.parse_args(argv)
     from coupling.core.material import load_material, require_engine_shape
+
+    if a.reanalyse is not None:
+        try:
+            res = reanalyse(a.reanalyse)
+        except (OSError, ValueError, KeyError, ConfigError) as exc:
+            print(f"{p.prog}: --reanalyse {a.reanalyse}: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 2
+        flags = ", ".join(f"{k} {'pass' if v else 'FAIL'}" for k, v in res["pass"].items())
+        print(f"rewrote {a.reanalyse} and its figure: {flags}")
+        return 0 if res["all_pass"] else 1
+    if a.material is None:
+        print(f"{p.prog}: material: required (or --reanalyse JSON)", file=sys.stderr)
+        return 2
 
     try:
         tests = tuple(x.strip() for x in a.tests.split(",") if x.strip())
@@ -469,7 +562,11 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError([f"heap_discs: {a.heap_discs} (allowed: 10 to 20000 discs at r)"])
         if a.box_diameters is not None and not all(4.0 <= x <= 400.0 for x in a.box_diameters):
             raise ConfigError([f"box_diameters: {a.box_diameters} (allowed: each in [4, 400] diameters)"])
+        if a.pour not in POURS:
+            raise ConfigError([f"pour: {a.pour!r} (allowed: {', '.join(POURS)})"])
         validate_args(a.size, a.replicates, a.threads)
+        if a.replicates_r is not None and (a.replicates_r < 2):
+            raise ConfigError([f"replicates_r: {a.replicates_r} is too few for a spread (allowed: an integer >= 2)"])
         mat = load_material(a.material)
         require_engine_shape(mat)
         variants(mat, a.cohesion_exponent)
@@ -481,8 +578,9 @@ def main(argv: list[str] | None = None) -> int:
 
     td.init(arch="cpu", precision="f64", cpu_max_num_threads=a.threads)
     try:
-        res = run_study(mat, out, size=a.size, replicates=a.replicates, cohesion_exponent=a.cohesion_exponent,
-                        tests=tests, box_d=a.box_diameters, heap_discs=a.heap_discs)
+        res = run_study(mat, out, size=a.size, replicates=a.replicates, replicates_r=a.replicates_r,
+                        cohesion_exponent=a.cohesion_exponent,
+                        tests=tests, box_d=a.box_diameters, heap_discs=a.heap_discs, pour=a.pour)
     except (RuntimeError, td.DEMError) as exc:
         print(f"{p.prog}: a run failed: {exc}", file=sys.stderr)
         return 1

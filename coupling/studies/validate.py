@@ -49,7 +49,10 @@ FAMILY_NOTES = {
     "granular": "Heaps: a column held by a gate is released by lifting the gate at 0.2 m/s onto a rough "
                 "(sawtooth) floor; the free surface between 15% and 85% of the heap height is fitted. Heap "
                 "angles scatter by a few degrees between runs (the parallel force sums are not bitwise "
-                "reproducible), more at --quick sizes.",
+                "reproducible), more at --quick sizes. `granular.repose_bench` is judged against the cited "
+                "handbook range of the soil the bench stands for (dry common earth, 20-45 deg); the other "
+                "heap cases check the engine's trends against bands we chose, so they are consistency "
+                "checks. Each library material's repose against its own cited range is under 8.",
     "cutting": "A vertical blade moves at 0.2 m/s through a bed settled with the bench's disc parameters "
                "(density 2200 kg/m^3, restitution 0.3, friction 0.5, rolling friction 0.05) at a smaller "
                "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d. "
@@ -59,7 +62,9 @@ FAMILY_NOTES = {
     "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, the bench cut "
                    "of `python -m coupling.scaling` from its scaling.csv, and the bench cut over replicate "
                    "ensembles at three or more radii from `python -m coupling.converge` (converge.json: "
-                   "means with t intervals, Welch's test of the finest two, Richardson where monotone).",
+                   "means with t intervals, Welch's test of the finest two, Richardson where monotone). "
+                   "`convergence.coarse_graining_*`: one material at r and r/2 by its coarse-graining rule "
+                   "(`python -m coupling.studies.coarse_graining`, docs/RESOLUTION.md section 6).",
     "coupled": "The coupled run `python -m coupling.run` (configs/smoke_carry.yaml with --quick, "
                "configs/bench_carry.yaml otherwise, or --coupled-run DIR), checked from its timeseries.csv and "
                "summary.json: the bench cut, then the operating schedule (config section `schedule`) hauls the "
@@ -170,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
                   "date_utc": header["date_utc"], "elapsed_s": elapsed}
         header = {**earlier["header"], "updates": [*earlier["header"].get("updates", []), update],
                   "families": FAMILIES, "family_notes": FAMILY_NOTES}
+    for r in results:               # a kept case takes its kind from the references as they are now
+        if r.id in refs:
+            r.kind = refs[r.id].kind
     write_json(fig_dir / "results.json", results, header, base=out)
     atomic_write_text(out / "VALIDATION.md", markdown(results, header, fig_dir, out))
     n_bad = sum(r.status != PASS for r in results)

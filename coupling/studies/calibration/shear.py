@@ -48,7 +48,9 @@ QUASI_STATIC_I = 5e-3
 def mohr_coulomb(sigma_Pa, tau_Pa) -> dict:
     """Fit tau = c + sigma tan(phi) [Pa] by least squares (scipy.stats.linregress).  Returns c and
     phi with standard errors (phi's by the delta method, s_phi = s_b / (1 + b^2)), the slope b,
-    the points and the residual rms.  Needs three points or more (one degree of freedom)."""
+    the points and the residual rms; and ``friction_angle_origin_deg``, the line through the origin
+    (c = 0) with its standard error, the friction angle of a cohesionless material, whose free
+    intercept over a few kPa trades off against the slope.  Needs three points or more (one degree of freedom)."""
     from scipy.stats import linregress
 
     s = np.asarray(sigma_Pa, float)
@@ -58,7 +60,14 @@ def mohr_coulomb(sigma_Pa, tau_Pa) -> dict:
     fit = linregress(s, t)
     b = float(fit.slope)
     res = t - (fit.intercept + b * s)
+    # the line through the origin, tau = sigma tan(phi_0) (c = 0, a cohesionless material): least squares
+    # b_0 = sum(s t) / sum(s^2), s_b0 = sqrt(sum(res0^2) / (n - 1) / sum(s^2)) (regression without intercept)
+    b0 = float(np.sum(s * t) / np.sum(s * s))
+    res0 = t - b0 * s
+    se_b0 = float(np.sqrt(np.sum(res0 ** 2) / (s.size - 1) / np.sum(s * s)))
     return {"cohesion_Pa": float(fit.intercept), "cohesion_se_Pa": float(fit.intercept_stderr),
+            "friction_angle_origin_deg": math.degrees(math.atan(b0)),
+            "friction_angle_origin_se_deg": math.degrees(se_b0 / (1.0 + b0 * b0)),
             "friction_angle_deg": math.degrees(math.atan(b)),
             "friction_angle_se_deg": math.degrees(float(fit.stderr) / (1.0 + b * b)),
             "slope": b, "slope_se": float(fit.stderr), "r2": float(fit.rvalue ** 2),

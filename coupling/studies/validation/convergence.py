@@ -243,6 +243,7 @@ def ensemble_table(res: dict) -> str:
 
 COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg"),
                    ("convergence.coarse_graining_friction_angle", "friction_angle_deg", "deg"),
+                   ("convergence.coarse_graining_friction_angle_origin", "friction_angle_origin_deg", "deg"),
                    ("convergence.coarse_graining_wall_pressure", "lateral_pressure_Pa", "rel"),
                    ("convergence.coarse_graining_bulk_density", "bulk_density_kg_m3", "rel"))
 
@@ -250,6 +251,8 @@ COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg"),
 @case_group("convergence", [
     ("convergence.coarse_graining_repose", "One material at r and r/2 by its coarse-graining rule: angle of repose"),
     ("convergence.coarse_graining_friction_angle", "One material at r and r/2: shear-box peak friction angle"),
+    ("convergence.coarse_graining_friction_angle_origin",
+     "One material at r and r/2: shear-box peak friction angle, line through the origin (c = 0)"),
     ("convergence.coarse_graining_wall_pressure", "One material at r and r/2: lateral pressure on a side wall"),
     ("convergence.coarse_graining_bulk_density", "One material at r and r/2: bulk density of the settled bed"),
 ])
