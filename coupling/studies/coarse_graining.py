@@ -448,12 +448,12 @@ def reanalyse(path: Path) -> dict:
     rewrite it and its figure beside it, atomically; the runs themselves are not touched."""
     import json
 
-    from coupling.core.material import _validate
+    from coupling.core.material import MaterialSpec
     from coupling.io.files import atomic_write_json
 
     path = Path(path)
     d = json.loads(path.read_text())
-    mat = _validate(d["material_spec"])
+    mat = MaterialSpec.model_validate(d["material_spec"])
     quantities, judged = judge(d["runs"], mat)
     d["quantities"], d["pass"] = _clean(quantities), judged
     d["all_pass"] = bool(all(judged.values()) and not d.get("failed_runs"))

@@ -50,7 +50,8 @@ def mohr_coulomb(sigma_Pa, tau_Pa) -> dict:
     phi with standard errors (phi's by the delta method, s_phi = s_b / (1 + b^2)), the slope b,
     the points and the residual rms; and ``friction_angle_origin_deg``, the line through the origin
     (c = 0) with its standard error, the friction angle of a cohesionless material, whose free
-    intercept over a few kPa trades off against the slope.  Needs three points or more (one degree of freedom)."""
+    intercept over a few kPa trades off against the slope.  Needs three points or more (one degree
+    of freedom)."""
     from scipy.stats import linregress
 
     s = np.asarray(sigma_Pa, float)
