@@ -16,8 +16,8 @@ that whole thickness, in newtons.  SI units throughout; world frame x to the rig
 Nothing here touches Taichi at import; :func:`init` starts the runtime once per process.
 """
 from .runtime import current, init, thread_pinning
-from .params import (LinearSpringDashpot, contact_duration, damping_ratio_clipped,
-                     damping_ratio_unclipped, restitution_clipped)
+from .params import (BRIDGE_DECAY, LinearSpringDashpot, bridge_energy_J, bridge_force_N, contact_duration,
+                     damping_ratio_clipped, damping_ratio_unclipped, restitution_clipped)
 from .simulation import DEMError, Simulation
 from .bodies import Body, Wall, Wrench
 from .prep import fill_region, hex_lattice, settle
@@ -26,4 +26,5 @@ from .clumps import clump_geometry
 
 __all__ = ["init", "current", "thread_pinning", "LinearSpringDashpot", "Simulation", "DEMError", "Body", "Wall",
            "Wrench", "fill_region", "hex_lattice", "settle", "write_vtk", "contact_duration",
-           "damping_ratio_clipped", "damping_ratio_unclipped", "restitution_clipped", "clump_geometry"]
+           "damping_ratio_clipped", "damping_ratio_unclipped", "restitution_clipped", "clump_geometry",
+           "BRIDGE_DECAY", "bridge_force_N", "bridge_energy_J"]

@@ -197,6 +197,7 @@ class Arrays:
             geo[off + L.CLIP] = 1.0 if law.clip_normal else 0.0
             geo[off + L.CN] = 2.0 * law.damping_ratio * math.sqrt(law.k_n)   # gamma_n / sqrt(m_eff)
             geo[off + L.CT] = 2.0 * law.damping_ratio * math.sqrt(law.k_t)
+        geo[L.CRANGE] = self.law.cohesion_range_m      # disc-disc only (Scene refuses it on walls)
         geo[L.GX], geo[L.GY] = self.gravity
         geo[L.DT] = self._dt_cached
         geo[L.SKIN] = self._skin

@@ -115,12 +115,14 @@ def clump_coordinates(n: int, k: int, seed: int = 0):
     return x, np.zeros(x.shape[0]), w, h
 
 
-def build_bed(td, n: int, seed: int = 0, max_segments_per_disc: int | None = None, clumps: int = 0):
+def build_bed(td, n: int, seed: int = 0, max_segments_per_disc: int | None = None, clumps: int = 0,
+              cohesion_N: float = 0.0, cohesion_range_m: float = 0.0):
     if clumps:
         x, ang, w, h = clump_coordinates(n, clumps, seed)
     else:
         x, r, w, h = bed_coordinates(n, seed)
-    law = td.LinearSpringDashpot(k_n=K_N, restitution=RESTITUTION, friction=FRICTION, k_t_ratio=2.0 / 7.0)
+    law = td.LinearSpringDashpot(k_n=K_N, restitution=RESTITUTION, friction=FRICTION, k_t_ratio=2.0 / 7.0,
+                                 cohesion_N=cohesion_N, cohesion_range_m=cohesion_range_m)
     sim = td.Simulation(law=law, gravity=(0.0, -9.81), thickness_m=1.0, dt_fraction=DT_FRACTION,
                         domain=((-0.5, -0.5), (w + 0.5, 2.0 * h + 1.0)),
                         **({} if max_segments_per_disc is None
@@ -136,9 +138,10 @@ def build_bed(td, n: int, seed: int = 0, max_segments_per_disc: int | None = Non
 
 
 def run_size(td, n: int, steps: int, settle_steps: int, max_segments_per_disc: int | None = None,
-             clumps: int = 0) -> dict:
+             clumps: int = 0, cohesion_N: float = 0.0, cohesion_range_m: float = 0.0) -> dict:
     t0 = time.perf_counter()
-    sim = build_bed(td, n, max_segments_per_disc=max_segments_per_disc, clumps=clumps)
+    sim = build_bed(td, n, max_segments_per_disc=max_segments_per_disc, clumps=clumps, cohesion_N=cohesion_N,
+                    cohesion_range_m=cohesion_range_m)
     t1 = time.perf_counter()
     sim.step(1)                       # allocation, insertion checks, first rebuild (kernels warm)
     t2 = time.perf_counter()
@@ -190,6 +193,10 @@ def main(argv=None) -> int:
                         "needs 2, and fewer slots mean shorter history rows")
     p.add_argument("--clumps", type=int, default=0, metavar="K",
                    help="a bed of rigid clumps of K = 2..4 discs instead (rates per member disc)")
+    p.add_argument("--cohesion-N", type=float, default=0.0,
+                   help="contact pull-off force of the bed's law [N] (default 0: cohesionless)")
+    p.add_argument("--cohesion-range-m", type=float, default=0.0,
+                   help="capillary-style bridges' rupture gap [m] (with --cohesion-N; default 0: none)")
     p.add_argument("--profile", action="store_true", help="print Taichi's kernel profiler table")
     p.add_argument("--json", default=None, help="also write the results to this JSON file")
     p.add_argument("--cold-cache", action="store_true",
@@ -203,6 +210,10 @@ def main(argv=None) -> int:
         p.error("--sizes: each size must be >= 10")
     if a.clumps and not (2 <= a.clumps <= 4):
         p.error(f"--clumps must be 2, 3 or 4 discs per clump, got {a.clumps}")
+    if not (a.cohesion_N >= 0.0 and a.cohesion_range_m >= 0.0):
+        p.error("--cohesion-N and --cohesion-range-m must be >= 0")
+    if a.cohesion_range_m > 0.0 and a.cohesion_N == 0.0:
+        p.error("--cohesion-range-m needs --cohesion-N > 0 (a bridge of zero pull)")
     if a.cold_cache:
         import os
         import tempfile
@@ -218,12 +229,14 @@ def main(argv=None) -> int:
     jit = warm_up(td, a.clumps)
     print(f"taichi_dem bench: arch={a.arch} precision={a.precision} steps={a.steps} "
           f"settle_steps={a.settle_steps}" + (f" clumps of {a.clumps} discs (rates per member disc)"
-                                              if a.clumps else ""))
+                                              if a.clumps else "")
+          + (f" cohesion_N={a.cohesion_N:g} cohesion_range_m={a.cohesion_range_m:g}" if a.cohesion_N else ""))
     print(f"JIT (compile{' into an empty cache' if a.cold_cache else ' or offline-cache load'}): {jit:.2f} s")
     print(f"{'discs':>9} {'Mps/s':>8} {'ns/ps':>7} {'cpu/wall':>8} {'build_s':>7} {'rebuilds':>8} "
           f"{'contacts/disc':>13}")
     for n in sizes:
-        r = run_size(td, n, a.steps, a.settle_steps, a.max_segments_per_disc, a.clumps)
+        r = run_size(td, n, a.steps, a.settle_steps, a.max_segments_per_disc, a.clumps, a.cohesion_N,
+                     a.cohesion_range_m)
         rows.append(r)
         cpd = "-" if r["contacts_per_disc"] is None else f"{r['contacts_per_disc']:.2f}"
         print(f"{r['n_discs']:>9d} {r['particle_steps_per_s'] / 1e6:>8.2f} {r['ns_per_particle_step']:>7.1f} "
@@ -235,7 +248,7 @@ def main(argv=None) -> int:
     if a.json:
         with open(a.json, "w") as f:
             json.dump(dict(jit_s=jit, cold_cache=a.cold_cache, precision=a.precision, clumps=a.clumps,
-                           rows=rows), f, indent=1)
+                           cohesion_N=a.cohesion_N, cohesion_range_m=a.cohesion_range_m, rows=rows), f, indent=1)
     return 0
 
 

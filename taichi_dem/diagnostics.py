@@ -3,6 +3,7 @@ the contact springs, dissipated), for checks and the coupled run's bed-energy co
 import taichi as ti
 
 from . import layout as L
+from .params import BRIDGE_DECAY
 from .kfuncs import _closest_on_segment, _i, _wall_row
 
 nd = ti.types.ndarray()
@@ -11,7 +12,11 @@ nd = ti.types.ndarray()
 @ti.kernel
 def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: nd, out: nd,
              cof: nd, clump: nd, n: ti.i32, rolling: ti.template(), clumps: ti.template()):
-    """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J.  With
+    """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J.  The
+    contacts' energy holds the cohesion's potential too: -F0 delta for the pull F0 = cohesion_N in
+    contact, and with bridges (cohesion_range_m > 0) minus the work left to rupture,
+    -bridge_energy_J(s) across a gap s and -bridge_energy_J(0) - F0 delta in contact (a bridge's
+    forming puts that well's depth into the dissipated energy, kernels._disc_pairs).  With
     ``clumps`` a member's own kinetic and potential energy are left out and each clump's counted
     instead: 1/2 M v^2 + 1/2 I omega^2 and -M g.X (``cof``: each disc's clump, -1 free)."""
     hw = ti.static(L.hist_width(rolling))
@@ -19,6 +24,10 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
     os_ = _i(geo, L.OS)
     gx = geo[L.GX]
     gy = geo[L.GY]
+    coh = geo[L.COH]
+    crange = geo[L.CRANGE]
+    lam = crange / BRIDGE_DECAY                       # m (divides only if > 0)
+    tail = ti.exp(-BRIDGE_DECAY)                      # the pull at rupture / F0
     for q in range(4):
         out[q] = 0.0
     for i in range(n):
@@ -38,7 +47,13 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
             if j > i and d2 < rs * rs:
                 delta = rs - ti.sqrt(d2)
                 xi = hist[i, hw * k]           # the lower id's slot always holds the spring
-                el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)   # J
+                el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi) - coh * delta   # J
+                if crange > 0.0:
+                    el -= coh * lam * (1.0 - tail)                 # the bridge's well, J
+            elif j > i and crange > 0.0:
+                if hist[i, hw * k] > 0.5 * L.BRIDGED and d2 < (rs + crange) * (rs + crange):
+                    s = ti.sqrt(d2) - rs                            # gap, m
+                    el -= coh * lam * (ti.exp(-s / lam) - tail)     # -bridge_energy_J(s), J
         ws, ns = _wall_row(nbr, wnbr, i, maxn)
         for k in range(ns):
             s = wnbr[ws, 1 + k]
@@ -51,7 +66,8 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
             if d2 < ri * ri and (fx != 0.0 or fy != 0.0):
                 delta = ri - ti.sqrt(d2)
                 xi = whist[ws, L.HS_W * k]
-                el += 0.5 * (geo[L.WALL + L.K_N] * delta * delta + geo[L.WALL + L.K_T] * xi * xi)
+                el += 0.5 * (geo[L.WALL + L.K_N] * delta * delta + geo[L.WALL + L.K_T] * xi * xi) \
+                    - geo[L.WALL + L.COH] * delta
         if ti.static(clumps):
             if cof[i] >= 0:
                 ek = 0.0

@@ -10,6 +10,7 @@ import taichi as ti
 
 from . import layout as L
 from .contact import linear_law
+from .params import BRIDGE_DECAY
 from .kfuncs import _closest_on_segment, _i, _set_flag, _wall_row
 from .diagnostics import energies  # noqa: F401 (re-exported: K.energies)
 from .neighbours import mirror_history, rebuild, rebuild_walls, widen_rows  # noqa: F401 (K.rebuild etc.)
@@ -162,11 +163,19 @@ def _integrate_clumps(dst: ti.template(), props: ti.template(), iaux: ti.templat
 @ti.func
 def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iaux: ti.template(),
                 ring: ti.template(), i, xi_, yi, vxi, vyi, wi, ri, mi, i_beg, i_end, wr, r0, dt, ovl,
-                k_n, c_n, k_t, c_t, mu, mu_r, coh, clip, rolling: ti.template(), energy: ti.template()):
+                k_n, c_n, k_t, c_t, mu, mu_r, coh, clip, crange, rolling: ti.template(),
+                energy: ti.template()):
     """Disc i's contacts with the discs in its list: returns its force (fx, fy) [N], torque tq
     [N m], sum of |F_n| [N] and dissipated energy ed [J] from them, and hands the partner's share
-    of a pair computed once to the block's ring (see :func:`_substep`)."""
+    of a pair computed once to the block's ring (see :func:`_substep`).
+
+    With bridges (crange > 0, ``LinearSpringDashpot.cohesion_range_m``) a pair that touched last
+    substep or is bridged (history != 0, layout.BRIDGED) and is now apart by a gap s < crange
+    pulls with coh exp(-BRIDGE_DECAY s / crange) along the line of centres and stays BRIDGED; a
+    bridge forming (touching with history 0) releases its well's energy into ed."""
     hw = ti.static(L.hist_width(rolling))
+    lam = crange / BRIDGE_DECAY                       # bridge decay length, m (divides only if > 0)
+    well = coh * lam * (1.0 - ti.exp(-BRIDGE_DECAY))  # a bridge's energy at contact, J (bridge_energy_J)
     fx = 0.0
     fy = 0.0
     tq = 0.0
@@ -183,6 +192,7 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
             rs = ri + rj
             d2 = dx * dx + dy * dy
             if d2 < rs * rs:
+                h0 = hist[i, hw * k]
                 d = ti.sqrt(d2)
                 inv_d = 1.0 / d
                 nx = dx * inv_d
@@ -199,10 +209,19 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
                 mr_old = 0.0
                 if ti.static(rolling):
                     mr_old = hist[i, hw * k + 1]
+                xi_old = h0
+                if crange > 0.0:
+                    if h0 > 0.5 * L.BRIDGED:        # bridged across a gap until now: no spring yet
+                        xi_old = 0.0
+                    if ti.static(energy):
+                        if h0 == 0.0 and j > i:     # a bridge forms: its well's energy is released, J
+                            ed += well
                 fn, ft, xin, mr, mrn, p = linear_law(
-                    delta, vn, vt, wi - wj, hist[i, hw * k], mr_old,
+                    delta, vn, vt, wi - wj, xi_old, mr_old,
                     ti.sqrt(mi * mj / (mi + mj)), ri * rj / rs, dt, k_n, c_n, k_t, c_t,
                     mu, mu_r, coh, clip, rolling)          # sqrt(m_eff), kg^0.5
+                if crange > 0.0 and xin == 0.0:
+                    xin = L.XI_TOUCH                # touching (layout: 0 means not touching)
                 hist[i, hw * k] = xin
                 if ti.static(rolling):
                     hist[i, hw * k + 1] = mrn
@@ -226,9 +245,32 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
                     ring[q, 2] += rj * ft - mr
                     ring[q, 3] += afn
             else:
-                hist[i, hw * k] = 0.0
-                if ti.static(rolling):
-                    hist[i, hw * k + 1] = 0.0
+                bridged = False
+                if crange > 0.0:                    # (Taichi's `and` does not short-circuit)
+                    if hist[i, hw * k] != 0.0 and d2 < (rs + crange) * (rs + crange):
+                        bridged = True
+                if bridged:
+                    # a bridge across the gap s = d - r_i - r_j: pull coh exp(-s / lambda) on i
+                    # toward j (Richefeu et al. 2006), no tangential or rolling part, N
+                    d = ti.sqrt(d2)
+                    f = coh * ti.exp(-(d - rs) / lam)
+                    cfx = f * dx / d
+                    cfy = f * dy / d
+                    fx += cfx
+                    fy += cfy
+                    fsum += f
+                    hist[i, hw * k] = L.BRIDGED
+                    if ti.static(rolling):
+                        hist[i, hw * k + 1] = 0.0
+                    if once:
+                        q = r0 + (j & (wr - 1))
+                        ring[q, 0] -= cfx
+                        ring[q, 1] -= cfy
+                        ring[q, 3] += f
+                else:
+                    hist[i, hw * k] = 0.0
+                    if ti.static(rolling):
+                        hist[i, hw * k + 1] = 0.0
     return fx, fy, tq, fsum, ed
 
 @ti.func
@@ -393,6 +435,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
     mu_r = geo[L.MU_R]
     coh = geo[L.COH]
     clip = _i(geo, L.CLIP)
+    crange = geo[L.CRANGE]
     wk_n = geo[L.WALL + L.K_N]
     wc_n = geo[L.WALL + L.CN]
     wk_t = geo[L.WALL + L.K_T]
@@ -425,7 +468,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                 mi = src[i, L.SM]
                 fx, fy, tq, fsum, ed = _disc_pairs(src, nbr, hist, iaux, ring, i, xi_, yi, vxi, vyi, wi,
                                                    ri, mi, i_beg, i_end, wr, r0, dt, ovl, k_n, c_n, k_t, c_t,
-                                                   mu, mu_r, coh, clip, rolling, energy)
+                                                   mu, mu_r, coh, clip, crange, rolling, energy)
                 fx, fy, tq, fsum, ed = _disc_walls(geo, nbr, wnbr, whist, iaux, eacc, tagacc, i, n, xi_,
                                                    yi, vxi, vyi, wi, ri, mi, maxn, ob, os_, dt, ovl, wk_n, wc_n,
                                                    wk_t, wc_t, wmu, wmu_r, wcoh, wclip, mx, my, direct, fx, fy, tq, fsum, ed, rolling,

@@ -12,7 +12,8 @@ XMIN, YMIN, XMAX, YMAX, CELL, NCX, NCY = 23, 24, 25, 26, 27, 28, 29
 MAXN, MAXS, NSEG, NBODY, OB, OS, CELLCAP, DAMP = 30, 31, 32, 33, 34, 35, 36, 37
 BLK = 38        # discs per block of the substep's pair pass (kernels._substep); 1 off the CPU
 RING = 39       # accumulator slots per block (a power of 2, kernels._substep)
-NPARAM = 40
+CRANGE = 40     # disc-disc bridge rupture distance [m] (LinearSpringDashpot.cohesion_range_m; 0: none)
+NPARAM = 41
 BLOCK_STRIDE = 512   # a block is every 512th iteration of its range-for (Taichi's CPU chunk size)
 RING_MAX = 4096      # most ring slots per block: pairs of ids further apart are computed twice
 BODY_W = 11     # per body: x, y, vx, vy, omega (world), first and end segment, bounding box
@@ -67,6 +68,14 @@ NBR_CAP = 64    # most neighbour slots a disc may have (the in-place rebuild cop
 NBR_AUTO_START = 8   # neighbour slots a new simulation starts with unless max_neighbours is given:
 # the rows grow when a rebuild finds a disc with more partners (a settled 2-D bed has 6 or fewer),
 # since the substep streams whole rows and row width costs time as well as memory
+
+
+# A pair's first history float (the tangential spring xi) also carries the capillary-style bridge
+# (cohesion_range_m > 0): out of contact, BRIDGED marks a pair whose bridge holds and 0 one without;
+# in contact with bridges on, a spring of exactly 0 is stored as XI_TOUCH, so that 0 always means
+# "not touching last substep" (XI_TOUCH m of spring is k_t 1e-30 N of force: none)
+BRIDGED = 1.0e30
+XI_TOUCH = 1.0e-30
 
 
 def hist_width(rolling: bool) -> int:

@@ -84,6 +84,31 @@ def contact_duration(k_n: float, m_eff: float, zeta: float, clipped: bool = Fals
     return math.pi / (w0 * math.sqrt(1.0 - zeta * zeta))
 
 
+# rupture distance / decay length of the capillary-style bridge (LinearSpringDashpot.cohesion_range_m):
+# the pull at rupture is exp(-4) = 1.8 % of the contact pull, so the jump there is small
+BRIDGE_DECAY = 4.0
+
+
+def bridge_force_N(gap_m: float, cohesion_N: float, range_m: float) -> float:
+    """Pull [N] of a bridge across a gap s [m] (0 <= s < range): F0 exp(-s / lambda), lambda = range /
+    BRIDGE_DECAY (Richefeu et al. 2006, Phys. Rev. E 73, 051304); 0 at and beyond the range."""
+    if range_m <= 0.0 or gap_m >= range_m:
+        return 0.0
+    lam = range_m / BRIDGE_DECAY
+    return cohesion_N * math.exp(-max(gap_m, 0.0) / lam)
+
+
+def bridge_energy_J(gap_m: float, cohesion_N: float, range_m: float) -> float:
+    """Work [J] to pull a bridged pair from gap s [m] to rupture: int_s^range F ds =
+    F0 lambda (exp(-s / lambda) - exp(-range / lambda)); at s = 0 it is the energy a bridge releases
+    when it forms (the ledger counts it dissipated then), and the potential of a pair at gap s is
+    minus this."""
+    if range_m <= 0.0 or gap_m >= range_m:
+        return 0.0
+    lam = range_m / BRIDGE_DECAY
+    return cohesion_N * lam * (math.exp(-max(gap_m, 0.0) / lam) - math.exp(-BRIDGE_DECAY))
+
+
 @dataclass(frozen=True)
 class LinearSpringDashpot:
     """Linear spring-dashpot contact after Cleary (normal spring + dashpot set from restitution,
@@ -91,8 +116,15 @@ class LinearSpringDashpot:
 
     k_n [N/m]; restitution e in (0, 1]; friction mu >= 0; k_t_ratio = k_t / k_n in (0, 1];
     rolling_friction mu_r >= 0 (dimensionless, rolling torque cap mu_r R* F_n); cohesion_N >= 0,
-    a constant attraction [N] while discs overlap; clip_normal: normal force never attractive
-    (damping corrected so the measured restitution is still e).
+    a constant attraction [N] while discs overlap (the pull-off force); clip_normal: normal force
+    never attractive (damping corrected so the measured restitution is still e).
+
+    cohesion_range_m >= 0 [m]: 0 (the default) is the constant pull above, which ends when the discs
+    part.  > 0 is a capillary-style bridge (disc-disc only): a pair that has touched keeps a pull
+    F = cohesion_N exp(-s / lambda) across a gap s until s reaches the rupture distance
+    cohesion_range_m, lambda = cohesion_range_m / BRIDGE_DECAY (the exponential bridge force of
+    Richefeu, El Youssoufi & Radjai 2006, Phys. Rev. E 73, 051304, with the force cohesion_N in
+    contact); a bridge forms only on contact, so parting and approaching differ (hysteresis).
     """
 
     k_n: float
@@ -102,6 +134,7 @@ class LinearSpringDashpot:
     rolling_friction: float = 0.0
     cohesion_N: float = 0.0
     clip_normal: bool = True
+    cohesion_range_m: float = 0.0
 
     def __post_init__(self):
         checks = [
@@ -111,6 +144,7 @@ class LinearSpringDashpot:
             ("k_t_ratio", self.k_t_ratio, 0.0, 1.0, False),
             ("rolling_friction", self.rolling_friction, 0.0, math.inf, True),
             ("cohesion_N", self.cohesion_N, 0.0, math.inf, True),
+            ("cohesion_range_m", self.cohesion_range_m, 0.0, math.inf, True),
         ]
         for name, val, lo, hi, lo_closed in checks:
             try:
@@ -142,4 +176,5 @@ class LinearSpringDashpot:
     def to_dict(self) -> dict:
         return dict(k_n=self.k_n, restitution=self.restitution, friction=self.friction,
                     k_t_ratio=self.k_t_ratio, rolling_friction=self.rolling_friction,
-                    cohesion_N=self.cohesion_N, clip_normal=self.clip_normal)
+                    cohesion_N=self.cohesion_N, clip_normal=self.clip_normal,
+                    cohesion_range_m=self.cohesion_range_m)

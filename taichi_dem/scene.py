@@ -7,6 +7,7 @@ while walls and bodies may still be added (a saved bed gets its bucket).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -73,7 +74,15 @@ class Scene:
             raise ValueError(f"pair_block={pair_block!r} must be a whole number >= 1 or None for automatic")
         if wall_rows is not None and not (isinstance(wall_rows, int) and wall_rows >= 1):
             raise ValueError(f"wall_rows={wall_rows!r} must be a whole number >= 1 or None for automatic")
+        if wall_law is not None and wall_law.cohesion_range_m > 0.0:
+            raise ValueError(f"wall_law.cohesion_range_m={wall_law.cohesion_range_m!r}: bridges are "
+                             "disc-disc only; give the wall law cohesion_range_m=0")
+        if skin is not None and law.cohesion_range_m > 0.0 and not skin > law.cohesion_range_m:
+            raise ValueError(f"skin={skin!r} must exceed law.cohesion_range_m={law.cohesion_range_m!r} (m): "
+                             "a bridged pair must stay in the Verlet lists until it ruptures")
         self.law = law
+        if wall_law is None and law.cohesion_range_m > 0.0:
+            wall_law = dataclasses.replace(law, cohesion_range_m=0.0)    # walls: the contact pull only
         self.wall_law = wall_law if wall_law is not None else law
         self.gravity = (float(g[0]), float(g[1]))
         self.thickness_m = float(thickness_m)
@@ -381,7 +390,9 @@ class Scene:
     def skin(self) -> float:
         if self._skin_user is not None:
             return float(self._skin_user)
-        return 0.25 * float(np.max(self._r))
+        # a bridged pair stays listed while its gap is under the skin (neighbours.rebuild)
+        rmax = float(np.max(self._r)) if len(self._r) else 0.0       # no discs yet: the range alone
+        return max(0.25 * rmax, 1.25 * self.law.cohesion_range_m)
 
     def radii(self) -> np.ndarray:
         """Disc radii (N,) [m]."""

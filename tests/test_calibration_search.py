@@ -180,6 +180,48 @@ def test_search_refits_when_a_verification_fails(tmp_path):
     assert res["measured"]["repose_deg"]["mean"] == pytest.approx(best["verified"]["repose_deg"]["mean"])
 
 
+
+class JammingRunner(FakeRunner):
+    """The synthetic soil whose heap jams (no repose, NaN) where rolling friction exceeds ``above``."""
+
+    def __init__(self, above: float = 0.3):
+        super().__init__()
+        self.above = above
+
+    def run(self, jobs):
+        out = super().run(jobs)
+        for name, mat, _ in jobs:
+            if mat.contact.rolling_friction > self.above:
+                out[name]["repose_deg"] = float("nan")
+        return out
+
+
+def test_jammed_heaps_still_fit_the_other_surfaces_and_fail_their_verification(tmp_path):
+    # design trials whose heap jammed keep their shear and density numbers for those surfaces, so
+    # each target's surface has its own trial count; a verification bed that could not measure a
+    # target fails it, and a round with such a bed is never the answer (misfit inf)
+    mat = synthetic_material(tmp_path, trials=12, rounds=2)
+    runner = JammingRunner()
+    res = S.run_search(mat, tmp_path / "out", runner=runner, log=lambda *_: None)
+    design = [r for r in res["trials"] if r["role"] == "design"]
+    jammed = sum(1 for r in design if r["params"]["rolling_friction"] > 0.3)
+    assert 0 < jammed < len(design)
+    per = res["rounds"][0]["trials_fitted_per_target"]
+    assert per["repose_deg"] == len(design) - jammed and per["friction_angle_deg"] == len(design)
+    assert res["rounds"][0]["trials_fitted"] == len(design) - jammed
+    for rnd in res["rounds"]:
+        if rnd["params"]["rolling_friction"] > 0.3:          # its heaps jammed: unmeasured, failed
+            assert rnd["pass"]["repose_deg"] is False and rnd["verified_misfit"] == math.inf
+    # the choice is a round whose heaps drained (the synthetic targets lie at rolling friction 0.25)
+    assert res["chosen"]["rolling_friction"] <= 0.3 and res["pass"]["repose_deg"]
+    # where the targets lie in the jamming region every verification jams: nothing passes the repose
+    runner = JammingRunner(above=0.15)
+    res = S.run_search(mat, tmp_path / "out2", runner=runner, log=lambda *_: None)
+    assert all(r["verified_misfit"] == math.inf for r in res["rounds"]) and len(res["rounds"]) == 2
+    assert res["pass"]["repose_deg"] is False and res["all_pass"] is False
+    assert res["measured"]["repose_deg"]["n"] == 0 and res["pass"]["friction_angle_deg"] is not None
+
+
 BAD_SEARCH = [
     ({"parameters": {"stiffness": [1, 2]}}, "search: parameters.stiffness: not a searchable"),
     ({"parameters": {"friction": [0.8, 0.2]}}, "search: parameters.friction: need low < high"),

@@ -33,6 +33,15 @@ def test_default_rule_keeps_k_n_and_halves_cohesion_at_half_radius():
         assert a[k] == b[k] == t[k]
 
 
+def test_bridge_range_is_a_length_and_stays_off_the_walls():
+    # the bridges' rupture gap is a length: it scales as r, so a gap per radius is kept; walls have none
+    m = with_contact(cohesive(), cohesion_range_m=0.001)
+    r = m.bed.radius_m
+    assert m.contact_at(0.5 * r)["cohesion_range_m"] == pytest.approx(0.0005)
+    assert m.law().cohesion_range_m == pytest.approx(0.001)
+    assert m.wall_law().cohesion_range_m == 0.0 and m.wall_law().cohesion_N == 0.0
+
+
 def test_cohesion_exponent_zero_keeps_cohesion():
     m = cohesive(cohesion_exponent=0.0)
     assert m.contact_at(0.5 * m.bed.radius_m)["cohesion_N"] == pytest.approx(100.0)

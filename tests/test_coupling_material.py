@@ -78,10 +78,12 @@ def test_a_config_without_material_keeps_its_bed_keys():
     from dataclasses import asdict, replace
 
     from coupling.core.bed_spec import BED_FORMAT
-    old = {k: v for k, v in asdict(spec).items() if k not in ("cohesion_N", "wall_friction", "material")}
+    old = {k: v for k, v in asdict(spec).items()
+           if k not in ("cohesion_N", "wall_friction", "material", "cohesion_range_m")}
     old["format"] = BED_FORMAT
     assert spec.key() == hashlib.sha256(json.dumps(old, sort_keys=True).encode()).hexdigest()[:20]
     assert spec.key() != replace(spec, cohesion_N=1.0).key()
+    assert replace(spec, cohesion_N=1.0).key() != replace(spec, cohesion_N=1.0, cohesion_range_m=1e-3).key()
 
 
 @pytest.mark.parametrize("key", [f"dem.{k}" for k in DEM_CONTACT] + ["bed.solid_density_kg_m3", "bed.radius_spread"])
@@ -140,3 +142,19 @@ def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runti
     assert 0.75 < s["bed_bulk_density_kg_m3"] / mat.contact.solid_density_kg_m3 < 0.91
     from coupling.core.resolution_rule import RESOLVED_DEPTH_IN_DIAMETERS
     assert s["resolved_depth_in_diameters"] == RESOLVED_DEPTH_IN_DIAMETERS
+
+
+def test_a_bridged_material_reaches_the_dem_scaled_as_a_length(tmp_path, taichi_runtime):
+    import taichi_dem as td
+
+    raw = yaml.safe_load((CONFIGS / "materials" / "common_earth.yaml").read_text())
+    raw["contact"]["cohesion_range_m"] = 0.001              # at the file's 10 mm reference radius
+    mat_path = tmp_path / "bridged_earth.yaml"
+    mat_path.write_text(yaml.safe_dump(raw))
+    cfg, _ = load_config(_material_config(tmp_path, material=str(mat_path)))
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, 3.4, 9.81)
+    s = cfg.bed.disc_radius_m / load_material(mat_path).coarse_graining.reference_radius_m
+    assert spec.cohesion_range_m == pytest.approx(0.001 * s)
+    sim = make_simulation(td, spec)
+    assert sim.law.cohesion_range_m == pytest.approx(0.001 * s) and sim.wall_law.cohesion_range_m == 0.0
+    assert sim.skin > sim.law.cohesion_range_m

@@ -24,7 +24,10 @@ targets:
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
 calibrated: {}
 search:                           # python -m coupling.calibrate moist_sand --search
-  parameters: {friction: [0.3, 1.0], rolling_friction: [0.1, 0.6], cohesion_N: [0.0, 200.0]}
+  # cohesion_N up to 80 N: the 2-D contact-stress estimate c ~ Z F phi_2D tan(phi) / (pi r) (Z ~ 4,
+  # phi_2D ~ 0.82) puts 80 N at about 6 kPa, just above the target band's 5 kPa; above that the
+  # 1200-disc hopper jams in a cohesive arch (thirteenth session, common earth at 100 N)
+  parameters: {friction: [0.3, 1.0], rolling_friction: [0.1, 0.6], cohesion_N: [0.0, 80.0]}
   trials: 16
-  rounds: 3
-  verify_seeds: [1, 2]
+  rounds: 2
+  verify_seeds: [1, 2, 3, 4]

@@ -89,7 +89,8 @@ def make_law(td, spec: BedSpec, wall: bool = False):
     return td.LinearSpringDashpot(k_n=spec.k_n_N_m, restitution=spec.restitution,
                                   friction=spec.disc_wall_friction if wall else spec.friction,
                                   k_t_ratio=spec.k_t_ratio, rolling_friction=spec.rolling_friction,
-                                  cohesion_N=0.0 if wall else spec.cohesion_N)
+                                  cohesion_N=0.0 if wall else spec.cohesion_N,
+                                  cohesion_range_m=0.0 if wall else spec.cohesion_range_m)
 
 
 def make_simulation(td, spec: BedSpec):

@@ -52,6 +52,7 @@ class BedSpec:
     cohesion_N: float = 0.0      # constant pull of an overlapping disc pair, whole thickness (N)
     wall_friction: float | None = None   # disc-wall and disc-bucket friction; None: ``friction``
     material: str | None = None  # the materials-library file the contact law came from (bed.material)
+    cohesion_range_m: float = 0.0  # rupture gap of the disc-disc bridges (m; 0: pull in contact only)
 
     @property
     def disc_wall_friction(self) -> float:
@@ -64,14 +65,15 @@ class BedSpec:
         return dict(material=self.material, k_n_N_m=self.k_n_N_m, restitution=self.restitution,
                     friction=self.friction, wall_friction=self.disc_wall_friction, k_t_ratio=self.k_t_ratio,
                     rolling_friction=self.rolling_friction, cohesion_N=self.cohesion_N,
-                    solid_density_kg_m3=self.density_kg_m3, radius_spread=self.radius_spread,
+                    cohesion_range_m=self.cohesion_range_m, solid_density_kg_m3=self.density_kg_m3, radius_spread=self.radius_spread,
                     disc_radius_m=self.radius_m, thickness_m=self.thickness_m)
 
     def key(self) -> str:
         """sha256 of the canonical JSON of every field (and the generator version); the fields
         added for bed.material are left out at their defaults, so older beds keep their keys."""
         d = asdict(self)
-        for k, default in (("cohesion_N", 0.0), ("wall_friction", None), ("material", None)):
+        for k, default in (("cohesion_N", 0.0), ("wall_friction", None), ("material", None),
+                           ("cohesion_range_m", 0.0)):
             if d[k] == default:
                 del d[k]
         d["format"] = BED_FORMAT
@@ -118,7 +120,7 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
                    settle_max_s=b.settle_max_s,
                    arch=cfg.run.arch, precision=cfg.run.precision, gravity_m_s2=float(gravity_m_s2),
                    cohesion_N=law["cohesion_N"], wall_friction=law["wall_friction"],
-                   material=law["material"])
+                   material=law["material"], cohesion_range_m=law["cohesion_range_m"])
 
 
 def bed_contact(cfg, thickness_m: float) -> dict:
@@ -130,7 +132,7 @@ def bed_contact(cfg, thickness_m: float) -> dict:
     if b.material is None:
         return dict(material=None, k_n_N_m=d.k_n_N_m, restitution=d.restitution, friction=d.friction,
                     k_t_ratio=d.k_t_ratio, rolling_friction=d.rolling_friction, cohesion_N=0.0,
-                    wall_friction=None, solid_density_kg_m3=b.solid_density_kg_m3,
+                    cohesion_range_m=0.0, wall_friction=None, solid_density_kg_m3=b.solid_density_kg_m3,
                     radius_spread=b.radius_spread)
     from coupling.core.material import load_material
 
@@ -139,6 +141,7 @@ def bed_contact(cfg, thickness_m: float) -> dict:
     g = mat.coarse_graining
     return dict(material=mat.name, k_n_N_m=c["k_n"], restitution=c["restitution"], friction=c["friction"],
                 k_t_ratio=c["k_t_ratio"], rolling_friction=c["rolling_friction"], cohesion_N=c["cohesion_N"],
+                cohesion_range_m=c["cohesion_range_m"],
                 wall_friction=mat.contact.wall_friction, solid_density_kg_m3=mat.contact.solid_density_kg_m3,
                 radius_spread=mat.bed.radius_spread, reference_radius_m=g.reference_radius_m,
                 k_n_exponent=g.k_n_exponent, cohesion_exponent=g.cohesion_exponent)

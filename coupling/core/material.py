@@ -43,7 +43,8 @@ from coupling.core.config import ConfigError, format_validation_error
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "configs" / "materials"
 # the materials library (configs/materials/NAME.yaml): the names every library check iterates
-LIBRARY = ("dry_sand", "dry_sand_clumps", "moist_sand", "common_earth", "gravel", "blasted_overburden")
+LIBRARY = ("dry_sand", "dry_sand_clumps", "moist_sand", "moist_sand_clumps", "common_earth", "gravel",
+           "blasted_overburden")
 TARGET_KEYS = ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
                "bulk_density_kg_m3", "bulk_stiffness_Pa")
 
@@ -62,7 +63,13 @@ class ContactSection(_Section):
     wall_friction: float = Field(0.5, ge=0.0, le=2.0, description="Coulomb friction coefficient, particle-wall")
     rolling_friction: float = Field(0.0, ge=0.0, le=1.0, description="rolling resistance coefficient mu_r")
     cohesion_N: float = Field(0.0, ge=0.0, le=1e9,
-                              description="constant pull while two particles overlap (N per m of depth)")
+                              description="pull-off force: constant pull while two particles overlap "
+                                          "(N per m of depth)")
+    cohesion_range_m: float = Field(
+        0.0, ge=0.0, le=0.1,
+        description="capillary-style bridges: rupture gap (m) at the reference radius, scaled with r "
+                    "(a length); the pull cohesion_N exp(-4 s / range) holds across a gap s after "
+                    "contact (taichi_dem.LinearSpringDashpot); 0: the pull ends when the particles part")
 
 
 class CoarseGrainingSection(_Section):
@@ -207,7 +214,8 @@ class TestsSection(_Section):
         return self
 
 
-SEARCHABLE = ("friction", "wall_friction", "rolling_friction", "cohesion_N", "k_n_N_m", "restitution", "k_t_ratio")
+SEARCHABLE = ("friction", "wall_friction", "rolling_friction", "cohesion_N", "cohesion_range_m", "k_n_N_m",
+              "restitution", "k_t_ratio")
 # bulk density is met in closed form (solid_density_kg_m3 = target / area fraction), never searched
 FITTABLE = tuple(k for k in TARGET_KEYS if k != "bulk_density_kg_m3")
 
@@ -303,7 +311,8 @@ class MaterialSpec(_Section):
         s = r / g.reference_radius_m                       # radius ratio r / r_ref [-]
         return dict(k_n=thickness_m * c.k_n_N_m * s ** g.k_n_exponent, restitution=c.restitution,
                     friction=c.friction, k_t_ratio=c.k_t_ratio, rolling_friction=c.rolling_friction,
-                    cohesion_N=thickness_m * c.cohesion_N * s ** g.cohesion_exponent)
+                    cohesion_N=thickness_m * c.cohesion_N * s ** g.cohesion_exponent,
+                    cohesion_range_m=c.cohesion_range_m * s)     # a length: scales as r
 
     def law(self, **over):
         """The particle-particle contact law (``taichi_dem.LinearSpringDashpot``, thickness 1 m) at this
@@ -316,7 +325,7 @@ class MaterialSpec(_Section):
 
     def wall_law(self, **over):
         """The particle-wall law: the particle law with ``wall_friction`` and no cohesion."""
-        d = dict(friction=self.contact.wall_friction, cohesion_N=0.0)
+        d = dict(friction=self.contact.wall_friction, cohesion_N=0.0, cohesion_range_m=0.0)
         d.update(over)
         return self.law(**d)
 

@@ -167,10 +167,15 @@ class Servo:
 
     def update(self, target_N: float, dt_s: float) -> float:
         """Move toward the target; returns the force error F - F_target before the move [N]."""
-        err = float(self.body.force()[1]) - target_N
+        f = float(self.body.force()[1])
+        err = f - target_N
         dy = self.gain * err / self.k_est
         lim = self.v_max * dt_s
         dy = min(max(dy, -lim), lim)
+        if f == 0.0 and target_N > 0.0:
+            # touching nothing (a cohesive fill draws together, away from the platen): close the gap
+            # at v_max, not at the gain's pace (gain x target / k_est per update)
+            dy = -lim
         self.y += dy
         # the pose moves in small jumps with zero velocity: a velocity would add a dashpot force
         # that flips with the direction of the correction and locks the servo in a two-cycle

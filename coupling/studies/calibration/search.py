@@ -179,15 +179,16 @@ def linear_standardised(u: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def sensitivities(surfaces: dict[str, Surface], u_opt: np.ndarray, bounds: dict[str, tuple[float, float]],
-                  u_all: np.ndarray, y_all: dict[str, np.ndarray]) -> dict:
+                  u_all, y_all: dict[str, np.ndarray]) -> dict:
     """Per target and parameter: dy/dp at the choice (target units per parameter unit), the change
     of y across the parameter's searched range at the choice (dy/du), and the standardised linear
-    coefficient over the design."""
+    coefficient over the design (``u_all``: the trials' scaled parameters, one array for every
+    target or a dict of one per target)."""
     out = {}
     names = list(bounds)
     for key, s in surfaces.items():
         g = s.gradient(u_opt)
-        beta = linear_standardised(u_all, y_all[key])
+        beta = linear_standardised(u_all[key] if isinstance(u_all, dict) else u_all, y_all[key])
         out[key] = {name: {"per_unit": float(g[i] / (bounds[name][1] - bounds[name][0])),
                            "over_range": float(g[i]),
                            "standardised": float(beta[i])}
@@ -368,16 +369,20 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
         choice = None
         for rnd in range(1, s.rounds + 1):
             keys_needed = list(fit_keys) + ["area_fraction"]
+            # each target's surface from the trials that measured it: a jammed heap (no repose) still
+            # tells the shear box's and the density's surfaces what its parameters give
+            per = {k: [r for r in rows if math.isfinite(r["measured"][k])] for k in keys_needed}
+            short = {k: len(v) for k, v in per.items() if len(v) < len(bounds) + 2}
+            if short:
+                raise RuntimeError("too few trials measured " + ", ".join(f"{k} ({n})" for k, n in short.items())
+                                   + f"; a fit needs {len(bounds) + 2}: see the trials' logs in {out / 'trials'}")
+            U = {k: np.array([to_unit(r["params"], bounds) for r in per[k]]) for k in keys_needed}
+            Y = {k: np.array([r["measured"][k] for r in per[k]]) for k in keys_needed}
+            surfaces = {k: Surface.fit(U[k], Y[k]) for k in keys_needed}
             usable = [r for r in rows if all(math.isfinite(r["measured"][k]) for k in keys_needed)]
-            if len(usable) < len(bounds) + 2:
-                raise RuntimeError(f"only {len(usable)} trials measured every fitted target "
-                                   f"({', '.join(keys_needed)}); a fit needs {len(bounds) + 2}: see the "
-                                   f"trials' logs in {out / 'trials'}")
-            U = np.array([to_unit(r["params"], bounds) for r in usable])
-            Y = {k: np.array([r["measured"][k] for r in usable]) for k in keys_needed}
-            surfaces = {k: Surface.fit(U, Y[k]) for k in keys_needed}
             order = np.argsort([misfit({k: r["measured"][k] for k in fit_keys}, targets) for r in usable])
-            starts = [U[i] for i in order[:3]] + [np.full(len(bounds), 0.5)]
+            starts = [np.asarray(to_unit(usable[i]["params"], bounds)) for i in order[:3]] \
+                + [np.full(len(bounds), 0.5)]
             u_opt, f_opt = choose({k: surfaces[k] for k in fit_keys}, targets, starts)
             params = from_unit(u_opt, bounds)
             pred = {k: surfaces[k](u_opt) for k in keys_needed}
@@ -401,8 +406,12 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             passes = {}
             for k in TARGET_KEYS:
                 t = getattr(mat.targets, k)
-                passes[k] = None if t is None else bool(t.passes(measured[k]["mean"]))
-            rounds.append({"round": rnd, "trials_fitted": len(usable), "params": chosen,
+                # a target passes on every verification bed's value: a bed that could not measure it
+                # (a jammed heap) fails it, however well the others did
+                whole = measured[k]["mean"] is not None and measured[k]["n"] == len(got)
+                passes[k] = None if t is None else bool(whole and t.passes(measured[k]["mean"]))
+            rounds.append({"round": rnd, "trials_fitted": len(usable),
+                           "trials_fitted_per_target": {k: len(v) for k, v in per.items()}, "params": chosen,
                            "solid_density_kg_m3": rho_s, "predicted": pred, "predicted_misfit": f_opt,
                            "surfaces": {k: {"quadratic": v.quadratic, "residual_std": v.residual_std,
                                             "r2": v.r2, "n": v.n} for k, v in surfaces.items()},
@@ -417,7 +426,8 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             if dens_t is not None:
                 controlled_t["bulk_density_kg_m3"] = (dens_t.value, dens_t.tolerance)
             means = {k: measured[k]["mean"] for k in controlled_t}
-            v_misfit = misfit(means, controlled_t) if all(v is not None for v in means.values()) else math.inf
+            whole = all(means[k] is not None and measured[k]["n"] == len(got) for k in controlled_t)
+            v_misfit = misfit(means, controlled_t) if got and whole else math.inf
             rounds[-1]["verified_misfit"] = v_misfit
             if choice is None or v_misfit < choice[4]:
                 choice = (vmat, measured, passes, rnd, v_misfit)

@@ -1,0 +1,39 @@
+# Moist sand of two-disc clumps held by capillary-style bridges: moist_sand's targets, with the
+# particle shape that discs lack (the disc search's peak friction angle stays at 23-31 deg, against
+# 34; docs/CALIBRATION.md) and the pendular water as bridges that pull across a gap after contact
+# (contact.cohesion_range_m; taichi_dem.LinearSpringDashpot). Calibration tests only: the coupled bed
+# is generated from discs (bed.material refuses clumps).
+name: moist_sand_clumps
+description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
+contact:
+  solid_density_kg_m3: 2650.0
+  k_n_N_m: 4.0e6                  # per metre of disc thickness; as dry_sand_clumps (the 20 kPa box needs it)
+  k_t_ratio: 0.2857
+  restitution: 0.2
+  friction: 0.6
+  wall_friction: 0.5
+  rolling_friction: 0.2
+  cohesion_N: 30.0                # the bridge's pull-off force (N per m of depth) at the 10 mm radius
+  # rupture gap 1 mm = 0.05 d: a liquid bridge ruptures at about (1 + theta / 2) V^(1/3) (Lian, Thornton &
+  # Adams 1993, J. Colloid Interface Sci. 161, 138); V ~ 1e-4 d^3 per bridge, the pendular state of a
+  # damp sand (a few per cent water); scaled with r by the coarse-graining rule (a length)
+  cohesion_range_m: 0.001
+bed:
+  radius_m: 0.01
+  radius_spread: 0.2
+shape:
+  kind: clump
+  members: [[-0.4, 0.0, 0.75], [0.4, 0.0, 0.75]]   # [dx, dy, r] in units of bed.radius_m (dry_sand_clumps')
+targets:
+  repose_deg: {value: 37.5, tolerance: 2.0, range: [30, 45], source: "Caterpillar Performance Handbook, angles of repose (as quoted in REFERENCES.md, Calibrating a DEM soil): moist sand 30-45 deg"}
+  friction_angle_deg: {value: 34.0, tolerance: 2.0, range: [28, 40], source: "Das, Principles of Geotechnical Engineering (7th ed., 2010), typical drained friction angles of sands: about 28-40 deg, loose to dense"}
+  residual_friction_angle_deg: {value: 33.0, tolerance: 2.0, range: [30, 36], source: "Bolton (1986), The strength and dilatancy of sands, Geotechnique 36(1) 65-78: critical-state angle of quartz sand about 33 deg"}
+  cohesion_Pa: {value: 2500.0, tolerance: 2500.0, source: "apparent (capillary) cohesion of moist sand, 0-5 kPa (Lu and Likos, Unsaturated Soil Mechanics, 2004)"}
+  bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
+  bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
+calibrated: {}
+search:                           # python -m coupling.calibrate moist_sand_clumps --search --size quick (docs/CALIBRATION.md)
+  parameters: {friction: [0.3, 1.0], rolling_friction: [0.0, 0.3], cohesion_N: [0.0, 40.0]}
+  trials: 12
+  rounds: 2
+  verify_seeds: [1, 2, 3, 4]
