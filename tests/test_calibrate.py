@@ -351,6 +351,19 @@ def test_clump_shear_box_consolidates_to_its_aimed_height(taichi_runtime):
     assert 0.2 < res["peak_ratio"] < 1.5
 
 
+
+def test_cohesive_clump_box_consolidates(taichi_runtime):
+    """moist_sand_clumps' fill (cohesive bridges) draws together away from the platen before the
+    platen reaches it: the servo closes that gap at its top speed and consolidates (at the gain's own
+    pace it arrived only after the 5 s limit, the thirteenth session's failure)."""
+    from coupling.studies.calibration.shear import shear_box
+
+    mat = load_material("moist_sand_clumps")
+    d = 2.0 * mat.bed.radius_m
+    res = shear_box(mat, 5000.0, length_m=16 * d, height_m=8 * d, inertial=1e-2, seed=1)
+    assert res["height_m"] == pytest.approx(8 * d, rel=0.2)
+    assert res["x_m"][-1] == pytest.approx(res["travel_m"], rel=0.01)
+
 def test_a_failing_test_keeps_the_others_numbers_and_exits_1(taichi_runtime, tmp_path, monkeypatch, capsys):
     """A test the DEM's guard stops (here the shear box, made to raise) is recorded under ``errors``
     with its quantities null; the repose, density and compression numbers are still written, and the

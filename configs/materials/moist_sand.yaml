@@ -25,9 +25,11 @@ targets:
 calibrated: {}
 search:                           # python -m coupling.calibrate moist_sand --search
   # cohesion_N up to 80 N: the 2-D contact-stress estimate c ~ Z F phi_2D tan(phi) / (pi r) (Z ~ 4,
-  # phi_2D ~ 0.82) puts 80 N at about 6 kPa, just above the target band's 5 kPa; above that the
-  # 1200-disc hopper jams in a cohesive arch (thirteenth session, common earth at 100 N)
-  parameters: {friction: [0.3, 1.0], rolling_friction: [0.1, 0.6], cohesion_N: [0.0, 80.0]}
+  # phi_2D ~ 0.82) puts 80 N at about 6 kPa, just above the target band's 5 kPa.  rolling_friction up
+  # to 0.45: in the first search (docs/img/calibration/moist_sand_search_first.json) every heap with
+  # rolling friction above 0.45 jammed in the 8 d hopper (one at a cohesion of 1.8 N), and so did the
+  # verification at 0.41 with 80 N
+  parameters: {friction: [0.3, 1.0], rolling_friction: [0.1, 0.45], cohesion_N: [0.0, 80.0]}
   trials: 16
   rounds: 2
   verify_seeds: [1, 2, 3, 4]
