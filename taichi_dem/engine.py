@@ -143,6 +143,7 @@ class Engine:
         thr2 = half * half
         rolling = self._rolling
         energy = self.track_energy
+        bridges = self.law.cohesion_range_m > 0.0    # the bridges' variant of the pair pass
         left = n
         while left > 0:
             if self._body_disp >= half:
@@ -154,12 +155,12 @@ class Engine:
                 kern = _launchers()[3 if left >= 4 else 2]
                 ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                            self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
-                           self._ring, self._clump_d, self._cmem_d, self._n, thr2, rolling, energy, *pose)
+                           self._ring, self._clump_d, self._cmem_d, self._n, thr2, rolling, energy, bridges, *pose)
             else:
                 kern = _launchers()[1 if left >= 4 else 0]
                 ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                            self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
-                           self._ring, self._n, thr2, rolling, energy, *pose)
+                           self._ring, self._n, thr2, rolling, energy, bridges, *pose)
             done = ret >> 16
             flags = ret & 0xFFFF
             self._cur = c ^ (done & 1)

@@ -161,15 +161,23 @@ def _integrate_clumps(dst: ti.template(), props: ti.template(), iaux: ti.templat
                     ti.atomic_or(iaux[L.FLAG_BITS], L.REBUILD)
 
 @ti.func
+def _forget(hist: ti.template(), i, h, rolling: ti.template()):
+    """A listed pair apart (and unbridged): its history slot h of disc i's row back to zero."""
+    hist[i, h] = 0.0
+    if ti.static(rolling):
+        hist[i, h + 1] = 0.0
+
+@ti.func
 def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iaux: ti.template(),
                 ring: ti.template(), i, xi_, yi, vxi, vyi, wi, ri, mi, i_beg, i_end, wr, r0, dt, ovl,
                 k_n, c_n, k_t, c_t, mu, mu_r, coh, clip, crange, rolling: ti.template(),
-                energy: ti.template()):
+                energy: ti.template(), bridges: ti.template()):
     """Disc i's contacts with the discs in its list: returns its force (fx, fy) [N], torque tq
     [N m], sum of |F_n| [N] and dissipated energy ed [J] from them, and hands the partner's share
     of a pair computed once to the block's ring (see :func:`_substep`).
 
-    With bridges (crange > 0, ``LinearSpringDashpot.cohesion_range_m``) a pair that touched last
+    With ``bridges`` (a separately compiled variant, for crange > 0,
+    ``LinearSpringDashpot.cohesion_range_m``; without it the code is the plain law's) a pair that touched last
     substep or is bridged (history != 0, layout.BRIDGED) and is now apart by a gap s < crange
     pulls with coh exp(-BRIDGE_DECAY s / crange) along the line of centres and stays BRIDGED; a
     bridge forming (touching with history 0) releases its well's energy into ed."""
@@ -192,7 +200,6 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
             rs = ri + rj
             d2 = dx * dx + dy * dy
             if d2 < rs * rs:
-                h0 = hist[i, hw * k]
                 d = ti.sqrt(d2)
                 inv_d = 1.0 / d
                 nx = dx * inv_d
@@ -209,8 +216,9 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
                 mr_old = 0.0
                 if ti.static(rolling):
                     mr_old = hist[i, hw * k + 1]
-                xi_old = h0
-                if crange > 0.0:
+                xi_old = hist[i, hw * k]
+                if ti.static(bridges):
+                    h0 = xi_old
                     if h0 > 0.5 * L.BRIDGED:        # bridged across a gap until now: no spring yet
                         xi_old = 0.0
                     if ti.static(energy):
@@ -220,8 +228,9 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
                     delta, vn, vt, wi - wj, xi_old, mr_old,
                     ti.sqrt(mi * mj / (mi + mj)), ri * rj / rs, dt, k_n, c_n, k_t, c_t,
                     mu, mu_r, coh, clip, rolling)          # sqrt(m_eff), kg^0.5
-                if crange > 0.0 and xin == 0.0:
-                    xin = L.XI_TOUCH                # touching (layout: 0 means not touching)
+                if ti.static(bridges):
+                    if xin == 0.0:
+                        xin = L.XI_TOUCH            # touching (layout: 0 means not touching)
                 hist[i, hw * k] = xin
                 if ti.static(rolling):
                     hist[i, hw * k + 1] = mrn
@@ -245,32 +254,33 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
                     ring[q, 2] += rj * ft - mr
                     ring[q, 3] += afn
             else:
-                bridged = False
-                if crange > 0.0:                    # (Taichi's `and` does not short-circuit)
-                    if hist[i, hw * k] != 0.0 and d2 < (rs + crange) * (rs + crange):
-                        bridged = True
-                if bridged:
-                    # a bridge across the gap s = d - r_i - r_j: pull coh exp(-s / lambda) on i
-                    # toward j (Richefeu et al. 2006), no tangential or rolling part, N
-                    d = ti.sqrt(d2)
-                    f = coh * ti.exp(-(d - rs) / lam)
-                    cfx = f * dx / d
-                    cfy = f * dy / d
-                    fx += cfx
-                    fy += cfy
-                    fsum += f
-                    hist[i, hw * k] = L.BRIDGED
-                    if ti.static(rolling):
-                        hist[i, hw * k + 1] = 0.0
-                    if once:
-                        q = r0 + (j & (wr - 1))
-                        ring[q, 0] -= cfx
-                        ring[q, 1] -= cfy
-                        ring[q, 3] += f
+                if ti.static(bridges):
+                    bridged = False
+                    if hist[i, hw * k] != 0.0:      # (Taichi's `and` does not short-circuit)
+                        if d2 < (rs + crange) * (rs + crange):
+                            bridged = True
+                    if bridged:
+                        # a bridge across the gap s = d - r_i - r_j: pull coh exp(-s / lambda) on i
+                        # toward j (Richefeu et al. 2006), no tangential or rolling part, N
+                        d = ti.sqrt(d2)
+                        f = coh * ti.exp(-(d - rs) / lam)
+                        cfx = f * dx / d
+                        cfy = f * dy / d
+                        fx += cfx
+                        fy += cfy
+                        fsum += f
+                        hist[i, hw * k] = L.BRIDGED
+                        if ti.static(rolling):
+                            hist[i, hw * k + 1] = 0.0
+                        if once:
+                            q = r0 + (j & (wr - 1))
+                            ring[q, 0] -= cfx
+                            ring[q, 1] -= cfy
+                            ring[q, 3] += f
+                    else:
+                        _forget(hist, i, hw * k, rolling)
                 else:
-                    hist[i, hw * k] = 0.0
-                    if ti.static(rolling):
-                        hist[i, hw * k + 1] = 0.0
+                    _forget(hist, i, hw * k, rolling)
     return fx, fy, tq, fsum, ed
 
 @ti.func
@@ -382,7 +392,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
              hist: ti.template(), wnbr: ti.template(), whist: ti.template(), geo: ti.template(),
              iaux: ti.template(), eacc: ti.template(), tagacc: ti.template(), ring: ti.template(),
              n, thr2, rolling: ti.template(), energy: ti.template(), clump: ti.template(),
-             cmem: ti.template(), clumps: ti.template()):
+             cmem: ti.template(), clumps: ti.template(), bridges: ti.template()):
     """One semi-implicit (symplectic) Euler step: forces at ``src`` state, v += a dt, x += v dt into
     ``dst`` (ping-pong buffers: every disc reads its partners' old state while the new is written).
     Per disc: :func:`_disc_pairs`, :func:`_disc_walls`, :func:`_take_ring`, :func:`_integrate`;
@@ -468,7 +478,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                 mi = src[i, L.SM]
                 fx, fy, tq, fsum, ed = _disc_pairs(src, nbr, hist, iaux, ring, i, xi_, yi, vxi, vyi, wi,
                                                    ri, mi, i_beg, i_end, wr, r0, dt, ovl, k_n, c_n, k_t, c_t,
-                                                   mu, mu_r, coh, clip, crange, rolling, energy)
+                                                   mu, mu_r, coh, clip, crange, rolling, energy, bridges)
                 fx, fy, tq, fsum, ed = _disc_walls(geo, nbr, wnbr, whist, iaux, eacc, tagacc, i, n, xi_,
                                                    yi, vxi, vyi, wi, ri, mi, maxn, ob, os_, dt, ovl, wk_n, wc_n,
                                                    wk_t, wc_t, wmu, wmu_r, wcoh, wclip, mx, my, direct, fx, fy, tq, fsum, ed, rolling,
@@ -495,20 +505,20 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
 @ti.kernel
 def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
             iaux: nd, eacc: nd, tagacc: nd, ring: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
-            energy: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
+            energy: ti.template(), bridges: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
             pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """One substep (see :func:`_substep`) after placing body pb (pb < 0: none; the pose rides in the
     launch instead of a kernel of its own); returns flags | (substeps done << 16)."""
     iaux[L.FLAG_DONE] = 0
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-             rolling, energy, geo, iaux, False)
+             rolling, energy, geo, iaux, False, bridges)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
 def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
              iaux: nd, eacc: nd, tagacc: nd, ring: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
-             energy: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
+             energy: ti.template(), bridges: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
              pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """Four substeps a->b->a->b->a in one launch (saves the Python and argument cost of three
     launches), after placing body pb as :func:`substep` does; stops early when one asks for a
@@ -518,16 +528,16 @@ def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, ge
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
             _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, geo, iaux, False)
+                     rolling, energy, geo, iaux, False, bridges)
         else:
             _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, geo, iaux, False)
+                     rolling, energy, geo, iaux, False, bridges)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
 def substep_clumps(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
                    iaux: nd, eacc: nd, tagacc: nd, ring: nd, clump: nd, cmem: nd, n: ti.i32,
-                   thr2: ti.f64, rolling: ti.template(), energy: ti.template(), pb: ti.i32,
+                   thr2: ti.f64, rolling: ti.template(), energy: ti.template(), bridges: ti.template(), pb: ti.i32,
                    px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64, pvx: ti.f64, pvy: ti.f64,
                    pw: ti.f64) -> ti.i32:
     """:func:`substep` for a bed with clumps (rows ``clump``, members ``cmem``): the pair pass,
@@ -535,13 +545,13 @@ def substep_clumps(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whi
     iaux[L.FLAG_DONE] = 0
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-             rolling, energy, clump, cmem, True)
+             rolling, energy, clump, cmem, True, bridges)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
 def substep4_clumps(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
                     iaux: nd, eacc: nd, tagacc: nd, ring: nd, clump: nd, cmem: nd, n: ti.i32,
-                    thr2: ti.f64, rolling: ti.template(), energy: ti.template(), pb: ti.i32,
+                    thr2: ti.f64, rolling: ti.template(), energy: ti.template(), bridges: ti.template(), pb: ti.i32,
                     px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64, pvx: ti.f64, pvy: ti.f64,
                     pw: ti.f64) -> ti.i32:
     """:func:`substep4` for a bed with clumps."""
@@ -550,10 +560,10 @@ def substep4_clumps(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist:
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
             _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, clump, cmem, True)
+                     rolling, energy, clump, cmem, True, bridges)
         else:
             _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, clump, cmem, True)
+                     rolling, energy, clump, cmem, True, bridges)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel

@@ -1,4 +1,8 @@
-# Moist sand: initial disc micro-parameters (NOT calibrated). The capillary cohesion is a contact pull.
+# Moist sand of discs: initial micro-parameters (NOT calibrated). The capillary cohesion is the constant
+# contact pull. Two searches (docs/CALIBRATION.md, docs/img/calibration/moist_sand_search*.json) found
+# no disc parameters that meet the targets: the peak friction angle stays at 22-33 deg (target 34),
+# and the heaps steep enough for the repose (35-37 deg) jam in the hopper on half the beds. Use
+# moist_sand_clumps (clumps and capillary bridges) for the calibration tests; coupled beds are discs.
 name: moist_sand
 description: moist (damp) sand with apparent capillary cohesion
 contact:

@@ -2,18 +2,21 @@
 # particle shape that discs lack (the disc search's peak friction angle stays at 23-31 deg, against
 # 34; docs/CALIBRATION.md) and the pendular water as bridges that pull across a gap after contact
 # (contact.cohesion_range_m; taichi_dem.LinearSpringDashpot). Calibration tests only: the coupled bed
-# is generated from discs (bed.material refuses clumps).
+# is generated from discs (bed.material refuses clumps). Calibrated by python -m coupling.calibrate
+# moist_sand_clumps --search --size quick (docs/CALIBRATION.md): over 4 verification beds the peak and
+# residual friction angles, the cohesion intercept and the bulk density meet their targets; the repose
+# (35.3 deg, beds 32.3-39.3) misses its 37.5 +- 2 by 0.2 deg; the stiffness is 80x short.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:
-  solid_density_kg_m3: 2650.0
+  solid_density_kg_m3: 2490.4788799734756  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 4.0e6                  # per metre of disc thickness; as dry_sand_clumps (the 20 kPa box needs it)
   k_t_ratio: 0.2857
   restitution: 0.2
-  friction: 0.6
+  friction: 0.45392637258020063  # calibrated (search.json)
   wall_friction: 0.5
-  rolling_friction: 0.2
-  cohesion_N: 30.0                # the bridge's pull-off force (N per m of depth) at the 10 mm radius
+  rolling_friction: 0.3  # calibrated (search.json; the searched range's upper bound)
+  cohesion_N: 36.488777325841305  # calibrated (search.json): the bridge's pull-off force (N per m of depth) at the 10 mm radius
   # rupture gap 1 mm = 0.05 d: a liquid bridge ruptures at about (1 + theta / 2) V^(1/3) (Lian, Thornton &
   # Adams 1993, J. Colloid Interface Sci. 161, 138); V ~ 1e-4 d^3 per bridge, the pendular state of a
   # damp sand (a few per cent water); scaled with r by the coarse-graining rule (a length)
@@ -31,7 +34,14 @@ targets:
   cohesion_Pa: {value: 2500.0, tolerance: 2500.0, source: "apparent (capillary) cohesion of moist sand, 0-5 kPa (Lu and Likos, Unsaturated Soil Mechanics, 2004)"}
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated: {}
+calibrated:                       # the verified means of python -m coupling.calibrate moist_sand_clumps --search --size quick (search.json)
+  repose_deg: 35.2778   # mean of 4 beds
+  friction_angle_deg: 35.1347   # mean of 4 beds
+  residual_friction_angle_deg: 31.462   # mean of 4 beds
+  cohesion_Pa: 1874.45   # mean of 4 beds
+  bulk_density_kg_m3: 1799.66   # mean of 4 beds
+  bulk_stiffness_Pa: 302947   # mean of 4 beds
+  measured_by: "python -m coupling.calibrate moist_sand_clumps --search --size quick, round 1 of 2: means over its verification beds (docs/img/calibration/moist_sand_clumps_search.json)"
 search:                           # python -m coupling.calibrate moist_sand_clumps --search --size quick (docs/CALIBRATION.md)
   parameters: {friction: [0.3, 1.0], rolling_friction: [0.0, 0.3], cohesion_N: [0.0, 40.0]}
   trials: 12
