@@ -243,6 +243,14 @@ def test_update_reruns_some_cases_and_keeps_the_others(tmp_path, taichi_runtime)
     text = (tmp_path / "VALIDATION.md").read_text()
     assert "--update" in text and "rerun by" in text
     assert rc in (0, 1)
+    # the same cases updated again: one line for them, the latest (the earlier results are gone)
+    first = doc["header"]["updates"][0]["date_utc"]
+    doc["header"]["updates"][0]["date_utc"] = "2026-01-02 00:00 UTC"
+    doc["header"]["updates"].insert(0, {"cases": ["paper"], "command": "c", "date_utc": "d", "elapsed_s": 1.0})
+    (fig / "results.json").write_text(json.dumps(doc))
+    main(["--quick", "--out", str(tmp_path), "--cases", "contact.restitution", "--update"])
+    ups = json.loads((fig / "results.json").read_text())["header"]["updates"]
+    assert [u["cases"] for u in ups] == [["paper"], ["contact.restitution"]] and ups[1]["date_utc"] >= first
     # --update without --cases, or against a report of the other mode, is refused
     assert main(["--quick", "--out", str(tmp_path), "--update"]) == 2
     assert main(["--out", str(tmp_path), "--cases", "contact", "--update"]) == 2
@@ -283,3 +291,26 @@ def test_the_cycle_fill_is_pooled_over_its_bed_and_the_envelope_beds():
     assert pool["pooled_ci95"] == pytest.approx([np.mean(vals) - half, np.mean(vals) + half])
     assert pooled_fill(0.7, {}) == (0.7, {"beds": 1, "pooled_ci95": None, "per_bed": [0.7]})   # one bed: no interval
     assert pooled_fill(None, {}) == (None, {})
+
+
+def test_a_library_case_measured_on_some_beds_only_is_not_a_measurement(tmp_path, monkeypatch):
+    # the calibration cases read the searches' records; a target a verification bed could not measure
+    # (a jammed heap) is not judged on the other beds' mean, as the search itself does not
+    from coupling.studies.validation import calibration as C
+
+    def record(values):
+        x = [v for v in values if v is not None]
+        stat = {"mean": sum(x) / len(x), "n": len(x), "ci95": None, "values": values}
+        return {"size": "full", "chosen": {"friction": 0.5}, "chosen_round": 1, "rounds": [{}],
+                "measured": {"repose_deg": stat, "friction_angle_deg": dict(stat),
+                             "bulk_density_kg_m3": {**stat, "mean": 1795.0}}}
+
+    monkeypatch.setattr(C, "SEARCH_DIR", tmp_path)
+    monkeypatch.setattr(C, "MATERIALS", ("moist_sand",))
+    (tmp_path / "moist_sand_search.json").write_text(json.dumps(record([None, 37.0, None, 38.0])))
+    out = C.calibrated_materials(None)
+    assert isinstance(out["calibration.moist_sand_repose"], RuntimeError)
+    assert "2 of 4" in str(out["calibration.moist_sand_repose"])
+    (tmp_path / "moist_sand_search.json").write_text(json.dumps(record([36.0, 37.0, 38.0, 39.0])))
+    out = C.calibrated_materials(None)
+    assert out["calibration.moist_sand_repose"].value == pytest.approx(0.0)     # |37.5 - 37.5|

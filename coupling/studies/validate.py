@@ -173,7 +173,12 @@ def main(argv: list[str] | None = None) -> int:
         results = sorted(kept + results, key=lambda r: order.get(r.id, len(order)))
         update = {"cases": list(a.cases), "command": f"{cmd} --cases {' '.join(a.cases)} --update",
                   "date_utc": header["date_utc"], "elapsed_s": elapsed}
-        header = {**earlier["header"], "updates": [*earlier["header"].get("updates", []), update],
+        # an update of the same cases supersedes the earlier ones' lines (their results are gone)
+        latest = {}
+        for u in [*earlier["header"].get("updates", []), update]:
+            latest.pop(tuple(u["cases"]), None)
+            latest[tuple(u["cases"])] = u
+        header = {**earlier["header"], "updates": list(latest.values()),
                   "families": FAMILIES, "family_notes": FAMILY_NOTES}
     for r in results:               # a kept case takes its kind from the references as they are now
         if r.id in refs:

@@ -50,6 +50,12 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
             if v.get("mean") is None or target is None:
                 out[case_id(m, s)] = RuntimeError(f"{path.name}: {key} was not measured on the verification beds")
                 continue
+            beds = len(v.get("values") or [])
+            if v["n"] < beds:          # as the search judges it: a bed that could not measure fails it
+                out[case_id(m, s)] = RuntimeError(
+                    f"{path.name}: {key} was measured on {v['n']} of {beds} verification beds only (the "
+                    f"others could not: a jammed heap, see its status); mean of those {v['mean']:.4g}")
+                continue
             diff = v["mean"] - target
             value = abs(diff) if kind == "deg" else abs(diff) / target
             ci = v.get("ci95")
