@@ -1,19 +1,21 @@
-# Moist sand of discs: initial micro-parameters (NOT calibrated). The capillary cohesion is the constant
-# contact pull. Two searches (docs/CALIBRATION.md, docs/img/calibration/moist_sand_search*.json) found
-# no disc parameters that meet the targets: the peak friction angle stays at 22-33 deg (target 34),
-# and the heaps steep enough for the repose (35-37 deg) jam in the hopper on half the beds. Use
-# moist_sand_clumps (clumps and capillary bridges) for the calibration tests; coupled beds are discs.
+# Moist sand of discs, the capillary cohesion as the constant contact pull. The parameters are the
+# second search's choice (python -m coupling.calibrate moist_sand --search --size full;
+# docs/CALIBRATION.md, docs/img/calibration/moist_sand_search.json), and they do NOT meet the targets:
+# no disc parameters did. The peak friction angle stays at 22-33 deg (target 34), and the heaps steep
+# enough for the repose jam in the hopper on half the beds (two of this choice's four). The bulk
+# density and the cohesion intercept pass. moist_sand_clumps (clumps and capillary bridges) meets the
+# shear box's targets; coupled beds are discs, so they use this file.
 name: moist_sand
 description: moist (damp) sand with apparent capillary cohesion
 contact:
-  solid_density_kg_m3: 2650.0
+  solid_density_kg_m3: 2311.6567670481118  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 1.0e6
   k_t_ratio: 0.2857
   restitution: 0.2
-  friction: 0.5
+  friction: 0.7544646400947608  # the search's choice (search.json)
   wall_friction: 0.5
-  rolling_friction: 0.15
-  cohesion_N: 50.0                # about the apparent cohesion x a diameter (2.5 kPa x 0.02 m)
+  rolling_friction: 0.28465984966002944  # the search's choice (search.json)
+  cohesion_N: 69.78586466560337  # the search's choice (search.json), scaled with the solid density
 bed:
   radius_m: 0.01
   radius_spread: 0.2
@@ -26,7 +28,14 @@ targets:
   cohesion_Pa: {value: 2500.0, tolerance: 2500.0, source: "apparent (capillary) cohesion of moist sand, 0-5 kPa (Lu and Likos, Unsaturated Soil Mechanics, 2004)"}
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated: {}
+calibrated:                       # the verified means of python -m coupling.calibrate moist_sand --search --size full (search.json)
+  repose_deg: 30.10517331173128   # mean of 2 beds (2 heaps jammed: unmeasured)
+  friction_angle_deg: 25.576117040410914   # mean of 4 beds
+  residual_friction_angle_deg: 22.384475253497907   # mean of 4 beds
+  cohesion_Pa: 1600.1094416220178   # mean of 4 beds
+  bulk_density_kg_m3: 1788.424093717867   # mean of 4 beds
+  bulk_stiffness_Pa: 308699.6686326717   # mean of 4 beds
+  measured_by: "python -m coupling.calibrate moist_sand --search --size full, round 1 of 2 (no round verified every target on every bed): means over its verification beds (docs/img/calibration/moist_sand_search.json)"
 search:                           # python -m coupling.calibrate moist_sand --search
   # cohesion_N up to 80 N: the 2-D contact-stress estimate c ~ Z F phi_2D tan(phi) / (pi r) (Z ~ 4,
   # phi_2D ~ 0.82) puts 80 N at about 6 kPa, just above the target band's 5 kPa.  rolling_friction up
