@@ -179,16 +179,15 @@ def linear_standardised(u: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def sensitivities(surfaces: dict[str, Surface], u_opt: np.ndarray, bounds: dict[str, tuple[float, float]],
-                  u_all, y_all: dict[str, np.ndarray]) -> dict:
+                  u_all: dict[str, np.ndarray], y_all: dict[str, np.ndarray]) -> dict:
     """Per target and parameter: dy/dp at the choice (target units per parameter unit), the change
     of y across the parameter's searched range at the choice (dy/du), and the standardised linear
-    coefficient over the design (``u_all``: the trials' scaled parameters, one array for every
-    target or a dict of one per target)."""
+    coefficient over the trials that measured it (``u_all[key]``: their scaled parameters)."""
     out = {}
     names = list(bounds)
     for key, s in surfaces.items():
         g = s.gradient(u_opt)
-        beta = linear_standardised(u_all[key] if isinstance(u_all, dict) else u_all, y_all[key])
+        beta = linear_standardised(u_all[key], y_all[key])
         out[key] = {name: {"per_unit": float(g[i] / (bounds[name][1] - bounds[name][0])),
                            "over_range": float(g[i]),
                            "standardised": float(beta[i])}
@@ -403,13 +402,13 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             vres = runner.run(vjobs)
             got = [(n, vres[n]) for n, _, _ in vjobs if vres.get(n) is not None]
             measured = {k: _stats([measured_of(c)[k] for _, c in got]) for k in MEASURED}
+            # a target is judged on every verification bed's value: a bed that could not measure it
+            # (a jammed heap) fails it, however well the others did
+            whole = {k: measured[k]["mean"] is not None and measured[k]["n"] == len(got) for k in MEASURED}
             passes = {}
             for k in TARGET_KEYS:
                 t = getattr(mat.targets, k)
-                # a target passes on every verification bed's value: a bed that could not measure it
-                # (a jammed heap) fails it, however well the others did
-                whole = measured[k]["mean"] is not None and measured[k]["n"] == len(got)
-                passes[k] = None if t is None else bool(whole and t.passes(measured[k]["mean"]))
+                passes[k] = None if t is None else bool(whole[k] and t.passes(measured[k]["mean"]))
             rounds.append({"round": rnd, "trials_fitted": len(usable),
                            "trials_fitted_per_target": {k: len(v) for k, v in per.items()}, "params": chosen,
                            "solid_density_kg_m3": rho_s, "predicted": pred, "predicted_misfit": f_opt,
@@ -426,8 +425,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             if dens_t is not None:
                 controlled_t["bulk_density_kg_m3"] = (dens_t.value, dens_t.tolerance)
             means = {k: measured[k]["mean"] for k in controlled_t}
-            whole = all(means[k] is not None and measured[k]["n"] == len(got) for k in controlled_t)
-            v_misfit = misfit(means, controlled_t) if got and whole else math.inf
+            v_misfit = misfit(means, controlled_t) if got and all(whole[k] for k in controlled_t) else math.inf
             rounds[-1]["verified_misfit"] = v_misfit
             if choice is None or v_misfit < choice[4]:
                 choice = (vmat, measured, passes, rnd, v_misfit)
