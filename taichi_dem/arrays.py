@@ -48,12 +48,13 @@ class Arrays:
         # capacities from packing bounds (densest packing of the smallest discs), plus margin
         cap = int(self._cellcap_user or 0)          # discs per cell: no limit unless asked for
         self._rolling = self.law.rolling_friction > 0 or self.wall_law.rolling_friction > 0
+        self._bonds = self.law.bonds                   # the history rows carry a bond flag
         if self._maxn_user:
             maxn = int(self._maxn_user)
         elif restore is not None:
             from .persistence import narrow_saved_rows
 
-            maxn = narrow_saved_rows(restore, L.hist_width(self._rolling))
+            maxn = narrow_saved_rows(restore, L.hist_width(self._rolling, self._bonds))
         else:
             # the packing bound (densest packing of the smallest discs around the largest, plus a
             # margin) caps the start; rows grow on demand (_grow_neighbour_rows)
@@ -118,7 +119,7 @@ class Arrays:
             self._geo_dirty = restore.get("geo_dirty", False)
             # the saving run may have cut the pairs into other blocks: both slots of a pair agree
             from . import kernels as K
-            K.mirror_history(self._nbr, self._hist, self._n, self._rolling)
+            K.mirror_history(self._nbr, self._hist, self._n, self._rolling, self._bonds)
         else:
             self._nbr.fill(0)
             self._hist.fill(0)
@@ -198,6 +199,8 @@ class Arrays:
             geo[off + L.CN] = 2.0 * law.damping_ratio * math.sqrt(law.k_n)   # gamma_n / sqrt(m_eff)
             geo[off + L.CT] = 2.0 * law.damping_ratio * math.sqrt(law.k_t)
         geo[L.CRANGE] = self.law.cohesion_range_m      # disc-disc only (Scene refuses it on walls)
+        geo[L.BOND_N] = self.law.bond_strength_N       # N, disc-disc only (likewise)
+        geo[L.BOND_T] = self.law.bond_shear_N if self.law.bonds else 0.0
         geo[L.GX], geo[L.GY] = self.gravity
         geo[L.DT] = self._dt_cached
         geo[L.SKIN] = self._skin
@@ -253,7 +256,7 @@ class Arrays:
         from . import kernels as K
 
         nbr, hist = self._neighbour_rows(maxn)
-        K.widen_rows(self._nbr, self._hist, nbr, hist, self._n, self._maxn, maxn, self._rolling)
+        K.widen_rows(self._nbr, self._hist, nbr, hist, self._n, self._maxn, maxn, self._rolling, self._bonds)
         self._nbr, self._hist, self._maxn = nbr, hist, maxn
         K.set_geo(self._geo, L.MAXN, float(maxn))
         self.neighbour_row_growths += 1
@@ -263,7 +266,7 @@ class Arrays:
         import taichi as ti
 
         return (ti.ndarray(ti.i32, (self._n, maxn + 2)),
-                ti.ndarray(real_dtype(), (self._n, L.hist_width(self._rolling) * maxn)))
+                ti.ndarray(real_dtype(), (self._n, L.hist_width(self._rolling, self._bonds) * maxn)))
 
     def array_bytes(self) -> dict:
         """Bytes held by the engine's Taichi arrays, by array (state, props, neighbours, history,

@@ -116,13 +116,14 @@ def clump_coordinates(n: int, k: int, seed: int = 0):
 
 
 def build_bed(td, n: int, seed: int = 0, max_segments_per_disc: int | None = None, clumps: int = 0,
-              cohesion_N: float = 0.0, cohesion_range_m: float = 0.0):
+              cohesion_N: float = 0.0, cohesion_range_m: float = 0.0, bond_strength_N: float = 0.0):
     if clumps:
         x, ang, w, h = clump_coordinates(n, clumps, seed)
     else:
         x, r, w, h = bed_coordinates(n, seed)
     law = td.LinearSpringDashpot(k_n=K_N, restitution=RESTITUTION, friction=FRICTION, k_t_ratio=2.0 / 7.0,
-                                 cohesion_N=cohesion_N, cohesion_range_m=cohesion_range_m)
+                                 cohesion_N=cohesion_N, cohesion_range_m=cohesion_range_m,
+                                 bond_strength_N=bond_strength_N)
     sim = td.Simulation(law=law, gravity=(0.0, -9.81), thickness_m=1.0, dt_fraction=DT_FRACTION,
                         domain=((-0.5, -0.5), (w + 0.5, 2.0 * h + 1.0)),
                         **({} if max_segments_per_disc is None
@@ -138,10 +139,11 @@ def build_bed(td, n: int, seed: int = 0, max_segments_per_disc: int | None = Non
 
 
 def run_size(td, n: int, steps: int, settle_steps: int, max_segments_per_disc: int | None = None,
-             clumps: int = 0, cohesion_N: float = 0.0, cohesion_range_m: float = 0.0) -> dict:
+             clumps: int = 0, cohesion_N: float = 0.0, cohesion_range_m: float = 0.0,
+             bond_strength_N: float = 0.0) -> dict:
     t0 = time.perf_counter()
     sim = build_bed(td, n, max_segments_per_disc=max_segments_per_disc, clumps=clumps, cohesion_N=cohesion_N,
-                    cohesion_range_m=cohesion_range_m)
+                    cohesion_range_m=cohesion_range_m, bond_strength_N=bond_strength_N)
     t1 = time.perf_counter()
     sim.step(1)                       # allocation, insertion checks, first rebuild (kernels warm)
     t2 = time.perf_counter()
@@ -151,6 +153,7 @@ def run_size(td, n: int, steps: int, settle_steps: int, max_segments_per_disc: i
         sim.step(min(QUENCH, quench_steps - k))
         sim.zero_velocities()
     sim.step(settle_steps - quench_steps)
+    bonds = sim.bond_contacts() if bond_strength_N > 0.0 else 0     # the settled bed, cemented
     r0 = sim.rebuilds
     t3 = time.perf_counter()
     c3 = time.process_time()
@@ -165,6 +168,7 @@ def run_size(td, n: int, steps: int, settle_steps: int, max_segments_per_disc: i
                 particle_steps_per_s=sim.n_discs * steps / (t4 - t3),
                 ns_per_particle_step=1e9 * (t4 - t3) / (sim.n_discs * steps),
                 rebuilds_in_run=sim.rebuilds - r0, dt_s=sim.dt, ke_per_disc_J=ke,
+                bonds_made=bonds, bonds_left=sim.bond_count(),
                 contacts_per_disc=None if pairs is None else 2.0 * pairs / sim.n_discs)
 
 
@@ -197,6 +201,8 @@ def main(argv=None) -> int:
                    help="contact pull-off force of the bed's law [N] (default 0: cohesionless)")
     p.add_argument("--cohesion-range-m", type=float, default=0.0,
                    help="capillary-style bridges' rupture gap [m] (with --cohesion-N; default 0: none)")
+    p.add_argument("--bond-strength-N", type=float, default=0.0,
+                   help="contact bonds' strength [N]: the settled bed is bonded before timing (default 0: none)")
     p.add_argument("--profile", action="store_true", help="print Taichi's kernel profiler table")
     p.add_argument("--json", default=None, help="also write the results to this JSON file")
     p.add_argument("--cold-cache", action="store_true",
@@ -212,6 +218,10 @@ def main(argv=None) -> int:
         p.error(f"--clumps must be 2, 3 or 4 discs per clump, got {a.clumps}")
     if not (a.cohesion_N >= 0.0 and a.cohesion_range_m >= 0.0):
         p.error("--cohesion-N and --cohesion-range-m must be >= 0")
+    if not a.bond_strength_N >= 0.0:
+        p.error("--bond-strength-N must be >= 0")
+    if a.bond_strength_N > 0.0 and a.cohesion_range_m > 0.0:
+        p.error("--bond-strength-N and --cohesion-range-m are exclusive")
     if a.cohesion_range_m > 0.0 and a.cohesion_N == 0.0:
         p.error("--cohesion-range-m needs --cohesion-N > 0 (a bridge of zero pull)")
     if a.cold_cache:
@@ -230,13 +240,14 @@ def main(argv=None) -> int:
     print(f"taichi_dem bench: arch={a.arch} precision={a.precision} steps={a.steps} "
           f"settle_steps={a.settle_steps}" + (f" clumps of {a.clumps} discs (rates per member disc)"
                                               if a.clumps else "")
-          + (f" cohesion_N={a.cohesion_N:g} cohesion_range_m={a.cohesion_range_m:g}" if a.cohesion_N else ""))
+          + (f" cohesion_N={a.cohesion_N:g} cohesion_range_m={a.cohesion_range_m:g}" if a.cohesion_N else "")
+          + (f" bond_strength_N={a.bond_strength_N:g} (the settled bed bonded)" if a.bond_strength_N else ""))
     print(f"JIT (compile{' into an empty cache' if a.cold_cache else ' or offline-cache load'}): {jit:.2f} s")
     print(f"{'discs':>9} {'Mps/s':>8} {'ns/ps':>7} {'cpu/wall':>8} {'build_s':>7} {'rebuilds':>8} "
           f"{'contacts/disc':>13}")
     for n in sizes:
         r = run_size(td, n, a.steps, a.settle_steps, a.max_segments_per_disc, a.clumps, a.cohesion_N,
-                     a.cohesion_range_m)
+                     a.cohesion_range_m, a.bond_strength_N)
         rows.append(r)
         cpd = "-" if r["contacts_per_disc"] is None else f"{r['contacts_per_disc']:.2f}"
         print(f"{r['n_discs']:>9d} {r['particle_steps_per_s'] / 1e6:>8.2f} {r['ns_per_particle_step']:>7.1f} "
@@ -248,7 +259,8 @@ def main(argv=None) -> int:
     if a.json:
         with open(a.json, "w") as f:
             json.dump(dict(jit_s=jit, cold_cache=a.cold_cache, precision=a.precision, clumps=a.clumps,
-                           cohesion_N=a.cohesion_N, cohesion_range_m=a.cohesion_range_m, rows=rows), f, indent=1)
+                           cohesion_N=a.cohesion_N, cohesion_range_m=a.cohesion_range_m,
+                           bond_strength_N=a.bond_strength_N, rows=rows), f, indent=1)
     return 0
 
 

@@ -11,15 +11,17 @@ nd = ti.types.ndarray()
 
 @ti.kernel
 def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: nd, out: nd,
-             cof: nd, clump: nd, n: ti.i32, rolling: ti.template(), clumps: ti.template()):
+             cof: nd, clump: nd, n: ti.i32, rolling: ti.template(), clumps: ti.template(),
+             bonds: ti.template()):
     """out = [kinetic, gravity potential (-m g.x), elastic in contacts, dissipated] in J.  The
     contacts' energy holds the cohesion's potential too: -F0 delta for the pull F0 = cohesion_N in
     contact, and with bridges (cohesion_range_m > 0) minus the work left to rupture,
     -bridge_energy_J(s) across a gap s and -bridge_energy_J(0) - F0 delta in contact (a bridge's
     forming puts that well's depth into the dissipated energy, kernels._disc_pairs).  With
+    ``bonds`` a bonded pair apart holds 1/2 (k_n delta^2 + k_t xi^2) too.  With
     ``clumps`` a member's own kinetic and potential energy are left out and each clump's counted
     instead: 1/2 M v^2 + 1/2 I omega^2 and -M g.X (``cof``: each disc's clump, -1 free)."""
-    hw = ti.static(L.hist_width(rolling))
+    hw = ti.static(L.hist_width(rolling, bonds))
     maxn = _i(geo, L.MAXN)
     os_ = _i(geo, L.OS)
     gx = geo[L.GX]
@@ -50,6 +52,10 @@ def energies(state: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd, eacc: n
                 el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi) - coh * delta   # J
                 if crange > 0.0:
                     el -= coh * lam * (1.0 - tail)                 # the bridge's well, J
+            elif ti.static(bonds) and j > i and hist[i, hw * k + hw - 1] != 0.0:
+                delta = rs - ti.sqrt(d2)           # < 0: a bond in tension, m
+                xi = hist[i, hw * k]
+                el += 0.5 * (geo[L.K_N] * delta * delta + geo[L.K_T] * xi * xi)   # J
             elif j > i and crange > 0.0:
                 if hist[i, hw * k] > 0.5 * L.BRIDGED and d2 < (rs + crange) * (rs + crange):
                     s = ti.sqrt(d2) - rs                            # gap, m

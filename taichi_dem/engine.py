@@ -78,7 +78,7 @@ class Engine:
         self._list_walls(lambda: K.rebuild(
             self._state[c], self._props, self._cells, self._nbr, self._hist, self._wnbr[0],
             self._whist[0], self._wnbr[1], self._whist[1], self._geo, self._iaux, self._wlist, self._cof_d,
-            self._n, self._rolling, self._has_clumps))
+            self._n, self._rolling, self._has_clumps, self._bonds))
         self.rebuilds += 1
 
     def _rebuild_walls(self):
@@ -143,7 +143,7 @@ class Engine:
         thr2 = half * half
         rolling = self._rolling
         energy = self.track_energy
-        bridges = self.law.cohesion_range_m > 0.0    # the bridges' variant of the pair pass
+        cmode = L.cohesion_mode(self.law)           # the bridges' or bonds' variant of the pair pass
         left = n
         while left > 0:
             if self._body_disp >= half:
@@ -155,12 +155,12 @@ class Engine:
                 kern = _launchers()[3 if left >= 4 else 2]
                 ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                            self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
-                           self._ring, self._clump_d, self._cmem_d, self._n, thr2, rolling, energy, bridges, *pose)
+                           self._ring, self._clump_d, self._cmem_d, self._n, thr2, rolling, energy, cmode, *pose)
             else:
                 kern = _launchers()[1 if left >= 4 else 0]
                 ret = kern(self._state[c], self._state[1 - c], self._props, self._nbr, self._hist,
                            self._wnbr[0], self._whist[0], self._geo, self._iaux, self._eacc, self._tagacc,
-                           self._ring, self._n, thr2, rolling, energy, bridges, *pose)
+                           self._ring, self._n, thr2, rolling, energy, cmode, *pose)
             done = ret >> 16
             flags = ret & 0xFFFF
             self._cur = c ^ (done & 1)
@@ -295,7 +295,7 @@ class Queries:
         out = np.zeros(4, dtype=self._np_real())
         K.energies(self._state[self._cur], self._nbr, self._hist, self._wnbr[0], self._whist[0],
                    self._geo, self._eacc, out, self._cof_d, self._clump_d, self._n, self._rolling,
-                   self._has_clumps)
+                   self._has_clumps, self._bonds)
         e = self._eacc.to_numpy() if self.track_energy else None
         return dict(kinetic_J=float(out[0]), gravity_potential_J=float(out[1]), elastic_J=float(out[2]),
                     dissipated_J=float(out[3]),
@@ -310,6 +310,46 @@ class Queries:
         cols = np.concatenate([nb[i, 1:1 + cnt[i]] for i in range(self._n)]) if self._n else np.zeros(0, int)
         p = np.c_[rows, cols]
         return p[p[:, 0] < p[:, 1]]
+
+    def _bond_flags(self):
+        """(hist rows as (n, maxn, hw), the partner ids (n, maxn), the listed-slot mask)."""
+        hw = L.hist_width(self._rolling, self._bonds)
+        nb = self._nbr.to_numpy()
+        h = self._hist.to_numpy().reshape(self._n, self._maxn, hw)
+        listed = np.arange(self._maxn)[None, :] < nb[:, :1]
+        return h, nb[:, 1:1 + self._maxn], listed
+
+    def bond_contacts(self, max_gap_m: float = 0.0) -> int:
+        """Bond every pair of discs touching now (gap <= max_gap_m [m]; two members of one clump are
+        never a pair) with the law's contact bonds (``LinearSpringDashpot.bond_strength_N`` > 0):
+        the bank's cementation, made once the bed has settled.  A bond breaks for good when its
+        strength is exceeded (kernels._disc_pairs).  Returns the number of pairs bonded now."""
+        if not self.law.bonds:
+            raise ValueError("bond_contacts() needs a law with bond_strength_N > 0")
+        if not (math.isfinite(max_gap_m) and 0.0 <= max_gap_m <= self.law.bond_break_gap_m):
+            raise ValueError(f"max_gap_m={max_gap_m!r} must be in [0, bond_strength_N / k_n = "
+                             f"{self.law.bond_break_gap_m!r}] (m): a wider bond would break at once")
+        self._ensure()
+        self._flush_pose()
+        h, partner, listed = self._bond_flags()
+        st = self._state_np()
+        x, r = st[:, L.SX:L.SY + 1], st[:, L.SR]
+        j = np.where(listed, partner, 0)
+        gap = np.hypot(*(x[j] - x[:, None, :]).transpose(2, 0, 1)) - (r[:, None] + r[j])   # m
+        new = listed & (gap <= max_gap_m)
+        h[..., -1][new] = 1.0                       # both slots of a pair: each row bonds its own
+        self._hist.from_numpy(np.ascontiguousarray(h.reshape(self._n, -1), dtype=self._np_real()))
+        i = np.broadcast_to(np.arange(self._n)[:, None], new.shape)
+        return int(np.count_nonzero(new & (j > i)))
+
+    def bond_count(self) -> int:
+        """Intact contact bonds now (each pair once; 0 for a law without bonds)."""
+        if not self.law.bonds:
+            return 0
+        self._ensure()
+        h, partner, listed = self._bond_flags()
+        upper = partner > np.arange(self._n)[:, None]      # the lower id's slot holds a pair's state
+        return int(np.count_nonzero(listed & upper & (h[..., -1] != 0.0)))
 
     def contact_pairs(self) -> np.ndarray:
         """(P, 2) pairs i < j of discs overlapping now, from the Verlet lists."""

@@ -9,7 +9,7 @@ every Simulation in a process whatever its size.  Layout: see :mod:`taichi_dem.l
 import taichi as ti
 
 from . import layout as L
-from .contact import linear_law
+from .contact import bonded_law, linear_law
 from .params import BRIDGE_DECAY
 from .kfuncs import _closest_on_segment, _i, _set_flag, _wall_row
 from .diagnostics import energies  # noqa: F401 (re-exported: K.energies)
@@ -170,18 +170,24 @@ def _forget(hist: ti.template(), i, h, rolling: ti.template()):
 @ti.func
 def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iaux: ti.template(),
                 ring: ti.template(), i, xi_, yi, vxi, vyi, wi, ri, mi, i_beg, i_end, wr, r0, dt, ovl,
-                k_n, c_n, k_t, c_t, mu, mu_r, coh, clip, crange, rolling: ti.template(),
-                energy: ti.template(), bridges: ti.template()):
+                k_n, c_n, k_t, c_t, mu, mu_r, coh, clip, crange, bond_n, bond_t, rolling: ti.template(),
+                energy: ti.template(), cmode: ti.template()):
     """Disc i's contacts with the discs in its list: returns its force (fx, fy) [N], torque tq
     [N m], sum of |F_n| [N] and dissipated energy ed [J] from them, and hands the partner's share
     of a pair computed once to the block's ring (see :func:`_substep`).
 
-    With ``bridges`` (a separately compiled variant, for crange > 0,
-    ``LinearSpringDashpot.cohesion_range_m``; without it the code is the plain law's) a pair that touched last
-    substep or is bridged (history != 0, layout.BRIDGED) and is now apart by a gap s < crange
-    pulls with coh exp(-BRIDGE_DECAY s / crange) along the line of centres and stays BRIDGED; a
-    bridge forming (touching with history 0) releases its well's energy into ed."""
-    hw = ti.static(L.hist_width(rolling))
+    ``cmode`` picks a separately compiled variant (layout.COH_*; COH_PLAIN is the plain law's code):
+
+    - COH_BRIDGES (crange > 0, ``LinearSpringDashpot.cohesion_range_m``): a pair that touched last
+      substep or is bridged (history != 0, layout.BRIDGED) and is now apart by a gap s < crange
+      pulls with coh exp(-BRIDGE_DECAY s / crange) along the line of centres and stays BRIDGED; a
+      bridge forming (touching with history 0) releases its well's energy into ed.
+    - COH_BONDS (``bond_strength_N`` > 0): a pair whose bond flag (the row's last history float) is
+      set follows contact.bonded_law, touching or not, until its spring tension -k_n delta exceeds
+      bond_n or its spring shear |k_t xi| exceeds bond_t; then the flag is cleared, the pair is an
+      ordinary contact from its old spring on (or apart), and the springs' lost energy goes to ed."""
+    hw = ti.static(L.hist_width(rolling, cmode == L.COH_BONDS))
+    hb = ti.static(hw - 1)                            # the bond flag's offset in a slot (COH_BONDS)
     lam = crange / BRIDGE_DECAY                       # bridge decay length, m (divides only if > 0)
     well = coh * lam * (1.0 - ti.exp(-BRIDGE_DECAY))  # a bridge's energy at contact, J (bridge_energy_J)
     fx = 0.0
@@ -199,7 +205,11 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
             rj = src[j, L.SR]
             rs = ri + rj
             d2 = dx * dx + dy * dy
-            if d2 < rs * rs:
+            inside = d2 < rs * rs
+            if ti.static(cmode == L.COH_BONDS):
+                if hist[i, hw * k + hb] != 0.0:     # bonded: the bond acts across a gap too
+                    inside = True
+            if inside:
                 d = ti.sqrt(d2)
                 inv_d = 1.0 / d
                 nx = dx * inv_d
@@ -217,44 +227,78 @@ def _disc_pairs(src: ti.template(), nbr: ti.template(), hist: ti.template(), iau
                 if ti.static(rolling):
                     mr_old = hist[i, hw * k + 1]
                 xi_old = hist[i, hw * k]
-                if ti.static(bridges):
+                if ti.static(cmode == L.COH_BRIDGES):
                     h0 = xi_old
                     if h0 > 0.5 * L.BRIDGED:        # bridged across a gap until now: no spring yet
                         xi_old = 0.0
                     if ti.static(energy):
                         if h0 == 0.0 and j > i:     # a bridge forms: its well's energy is released, J
                             ed += well
-                fn, ft, xin, mr, mrn, p = linear_law(
-                    delta, vn, vt, wi - wj, xi_old, mr_old,
-                    ti.sqrt(mi * mj / (mi + mj)), ri * rj / rs, dt, k_n, c_n, k_t, c_t,
-                    mu, mu_r, coh, clip, rolling)          # sqrt(m_eff), kg^0.5
-                if ti.static(bridges):
+                sq = ti.sqrt(mi * mj / (mi + mj))   # sqrt(m_eff), kg^0.5
+                fn = 0.0
+                ft = 0.0
+                xin = 0.0
+                mr = 0.0
+                mrn = 0.0
+                p = 0.0
+                live = True
+                if ti.static(cmode == L.COH_BONDS):
+                    was = hist[i, hw * k + hb] != 0.0
+                    held = False
+                    if was:
+                        fn, ft, xin, mr, mrn, p = bonded_law(
+                            delta, vn, vt, wi - wj, xi_old, mr_old, sq, ri * rj / rs, dt, k_n, c_n,
+                            k_t, c_t, mu_r, coh, rolling)
+                        held = -k_n * delta <= bond_n and ti.abs(k_t * xin) <= bond_t
+                        if not held:
+                            hist[i, hw * k + hb] = 0.0     # the bond breaks, for good
+                    if not held:
+                        # an ordinary contact from the old spring on, if the discs still touch
+                        fn, ft, xin, mr, mrn, p = linear_law(
+                            delta, vn, vt, wi - wj, xi_old, mr_old, sq, ri * rj / rs, dt, k_n,
+                            c_n, k_t, c_t, mu, mu_r, coh, clip, rolling)
+                        live = d2 < rs * rs
+                        if ti.static(energy):
+                            if was and j > i:
+                                # the springs' energy the break lets go, J: the tangential spring
+                                # cut to the cap (all of it apart) and the normal one in tension
+                                xk = xin if live else 0.0
+                                dn = ti.min(delta, 0.0)
+                                ed += 0.5 * k_t * (xi_old * xi_old - xk * xk) + 0.5 * k_n * dn * dn
+                else:
+                    fn, ft, xin, mr, mrn, p = linear_law(
+                        delta, vn, vt, wi - wj, xi_old, mr_old, sq, ri * rj / rs, dt, k_n, c_n, k_t,
+                        c_t, mu, mu_r, coh, clip, rolling)
+                if ti.static(cmode == L.COH_BRIDGES):
                     if xin == 0.0:
                         xin = L.XI_TOUCH            # touching (layout: 0 means not touching)
-                hist[i, hw * k] = xin
-                if ti.static(rolling):
-                    hist[i, hw * k + 1] = mrn
-                cfx = -fn * nx - ft * ny          # force on i, N
-                cfy = -fn * ny + ft * nx
-                fx += cfx
-                fy += cfy
-                tq += ri * ft + mr
-                afn = ti.abs(fn)
-                fsum += afn
-                if ti.static(energy):
-                    # the pair's dissipation, counted once (by its lower id), J
-                    if j > i:
-                        ed += p * dt
-                if once:
-                    # on j: -F, and the torque r_j f_t - m_r (the contact point is -r_j n from
-                    # j, the rolling couple is opposite), N and N m
-                    q = r0 + (j & (wr - 1))
-                    ring[q, 0] -= cfx
-                    ring[q, 1] -= cfy
-                    ring[q, 2] += rj * ft - mr
-                    ring[q, 3] += afn
+                if live:
+                    hist[i, hw * k] = xin
+                    if ti.static(rolling):
+                        hist[i, hw * k + 1] = mrn
+                    cfx = -fn * nx - ft * ny          # force on i, N
+                    cfy = -fn * ny + ft * nx
+                    fx += cfx
+                    fy += cfy
+                    tq += ri * ft + mr
+                    afn = ti.abs(fn)
+                    fsum += afn
+                    if ti.static(energy):
+                        # the pair's dissipation, counted once (by its lower id), J
+                        if j > i:
+                            ed += p * dt
+                    if once:
+                        # on j: -F, and the torque r_j f_t - m_r (the contact point is -r_j n from
+                        # j, the rolling couple is opposite), N and N m
+                        q = r0 + (j & (wr - 1))
+                        ring[q, 0] -= cfx
+                        ring[q, 1] -= cfy
+                        ring[q, 2] += rj * ft - mr
+                        ring[q, 3] += afn
+                else:
+                    _forget(hist, i, hw * k, rolling)   # a bond broke apart: no contact left
             else:
-                if ti.static(bridges):
+                if ti.static(cmode == L.COH_BRIDGES):
                     bridged = False
                     if hist[i, hw * k] != 0.0:      # (Taichi's `and` does not short-circuit)
                         if d2 < (rs + crange) * (rs + crange):
@@ -392,7 +436,7 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
              hist: ti.template(), wnbr: ti.template(), whist: ti.template(), geo: ti.template(),
              iaux: ti.template(), eacc: ti.template(), tagacc: ti.template(), ring: ti.template(),
              n, thr2, rolling: ti.template(), energy: ti.template(), clump: ti.template(),
-             cmem: ti.template(), clumps: ti.template(), bridges: ti.template()):
+             cmem: ti.template(), clumps: ti.template(), cmode: ti.template()):
     """One semi-implicit (symplectic) Euler step: forces at ``src`` state, v += a dt, x += v dt into
     ``dst`` (ping-pong buffers: every disc reads its partners' old state while the new is written).
     Per disc: :func:`_disc_pairs`, :func:`_disc_walls`, :func:`_take_ring`, :func:`_integrate`;
@@ -446,6 +490,8 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
     coh = geo[L.COH]
     clip = _i(geo, L.CLIP)
     crange = geo[L.CRANGE]
+    bond_n = geo[L.BOND_N]
+    bond_t = geo[L.BOND_T]
     wk_n = geo[L.WALL + L.K_N]
     wc_n = geo[L.WALL + L.CN]
     wk_t = geo[L.WALL + L.K_T]
@@ -478,7 +524,8 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
                 mi = src[i, L.SM]
                 fx, fy, tq, fsum, ed = _disc_pairs(src, nbr, hist, iaux, ring, i, xi_, yi, vxi, vyi, wi,
                                                    ri, mi, i_beg, i_end, wr, r0, dt, ovl, k_n, c_n, k_t, c_t,
-                                                   mu, mu_r, coh, clip, crange, rolling, energy, bridges)
+                                                   mu, mu_r, coh, clip, crange, bond_n, bond_t, rolling,
+                                                   energy, cmode)
                 fx, fy, tq, fsum, ed = _disc_walls(geo, nbr, wnbr, whist, iaux, eacc, tagacc, i, n, xi_,
                                                    yi, vxi, vyi, wi, ri, mi, maxn, ob, os_, dt, ovl, wk_n, wc_n,
                                                    wk_t, wc_t, wmu, wmu_r, wcoh, wclip, mx, my, direct, fx, fy, tq, fsum, ed, rolling,
@@ -505,20 +552,20 @@ def _substep(src: ti.template(), dst: ti.template(), props: ti.template(), nbr: 
 @ti.kernel
 def substep(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
             iaux: nd, eacc: nd, tagacc: nd, ring: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
-            energy: ti.template(), bridges: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
+            energy: ti.template(), cmode: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
             pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """One substep (see :func:`_substep`) after placing body pb (pb < 0: none; the pose rides in the
     launch instead of a kernel of its own); returns flags | (substeps done << 16)."""
     iaux[L.FLAG_DONE] = 0
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-             rolling, energy, geo, iaux, False, bridges)
+             rolling, energy, geo, iaux, False, cmode)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
 def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
              iaux: nd, eacc: nd, tagacc: nd, ring: nd, n: ti.i32, thr2: ti.f64, rolling: ti.template(),
-             energy: ti.template(), bridges: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
+             energy: ti.template(), cmode: ti.template(), pb: ti.i32, px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64,
              pvx: ti.f64, pvy: ti.f64, pw: ti.f64) -> ti.i32:
     """Four substeps a->b->a->b->a in one launch (saves the Python and argument cost of three
     launches), after placing body pb as :func:`substep` does; stops early when one asks for a
@@ -528,16 +575,16 @@ def substep4(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, ge
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
             _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, geo, iaux, False, bridges)
+                     rolling, energy, geo, iaux, False, cmode)
         else:
             _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, geo, iaux, False, bridges)
+                     rolling, energy, geo, iaux, False, cmode)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
 def substep_clumps(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
                    iaux: nd, eacc: nd, tagacc: nd, ring: nd, clump: nd, cmem: nd, n: ti.i32,
-                   thr2: ti.f64, rolling: ti.template(), energy: ti.template(), bridges: ti.template(), pb: ti.i32,
+                   thr2: ti.f64, rolling: ti.template(), energy: ti.template(), cmode: ti.template(), pb: ti.i32,
                    px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64, pvx: ti.f64, pvy: ti.f64,
                    pw: ti.f64) -> ti.i32:
     """:func:`substep` for a bed with clumps (rows ``clump``, members ``cmem``): the pair pass,
@@ -545,13 +592,13 @@ def substep_clumps(src: nd, dst: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whi
     iaux[L.FLAG_DONE] = 0
     _apply_pose(geo, pb, px, py, pc, ps, pvx, pvy, pw)
     _substep(src, dst, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-             rolling, energy, clump, cmem, True, bridges)
+             rolling, energy, clump, cmem, True, cmode)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel
 def substep4_clumps(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist: nd, geo: nd,
                     iaux: nd, eacc: nd, tagacc: nd, ring: nd, clump: nd, cmem: nd, n: ti.i32,
-                    thr2: ti.f64, rolling: ti.template(), energy: ti.template(), bridges: ti.template(), pb: ti.i32,
+                    thr2: ti.f64, rolling: ti.template(), energy: ti.template(), cmode: ti.template(), pb: ti.i32,
                     px: ti.f64, py: ti.f64, pc: ti.f64, ps: ti.f64, pvx: ti.f64, pvy: ti.f64,
                     pw: ti.f64) -> ti.i32:
     """:func:`substep4` for a bed with clumps."""
@@ -560,10 +607,10 @@ def substep4_clumps(a: nd, b: nd, props: nd, nbr: nd, hist: nd, wnbr: nd, whist:
     for k in ti.static(range(4)):
         if ti.static(k % 2 == 0):
             _substep(a, b, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, clump, cmem, True, bridges)
+                     rolling, energy, clump, cmem, True, cmode)
         else:
             _substep(b, a, props, nbr, hist, wnbr, whist, geo, iaux, eacc, tagacc, ring, n, thr2,
-                     rolling, energy, clump, cmem, True, bridges)
+                     rolling, energy, clump, cmem, True, cmode)
     return iaux[L.FLAG_BITS] | (iaux[L.FLAG_DONE] << 16)
 
 @ti.kernel

@@ -13,7 +13,8 @@ MAXN, MAXS, NSEG, NBODY, OB, OS, CELLCAP, DAMP = 30, 31, 32, 33, 34, 35, 36, 37
 BLK = 38        # discs per block of the substep's pair pass (kernels._substep); 1 off the CPU
 RING = 39       # accumulator slots per block (a power of 2, kernels._substep)
 CRANGE = 40     # disc-disc bridge rupture distance [m] (LinearSpringDashpot.cohesion_range_m; 0: none)
-NPARAM = 41
+BOND_N, BOND_T = 41, 42   # contact bonds' tensile and shear strength [N] (0: no bonds)
+NPARAM = 43
 BLOCK_STRIDE = 512   # a block is every 512th iteration of its range-for (Taichi's CPU chunk size)
 RING_MAX = 4096      # most ring slots per block: pairs of ids further apart are computed twice
 BODY_W = 11     # per body: x, y, vx, vy, omega (world), first and end segment, bounding box
@@ -57,7 +58,8 @@ MAX_MEMBERS = 4
 CLUMP_W = CD + 2 * MAX_MEMBERS
 # --- neighbour rows (int, N x (MAXN + 2)): [n_nbr, j_1..j_MAXN, wall slot (-1: no segment near)]
 # --- history rows (float, N x HW*MAXN): per neighbour [xi] (tangential spring, m), or [xi, mr]
-# (and rolling moment, N m) when the law has rolling resistance: hist_width(rolling) floats.
+# (and rolling moment, N m) when the law has rolling resistance, then with contact bonds a last
+# float, 1.0 for an intact bond and 0.0 for none: hist_width(rolling, bonds) floats.
 # The reduced mass is recomputed from the partner's state row, so it is not stored.
 # --- wall table, one row per disc near a segment (W rows, grown by the host as needed):
 # wnbr (int, W x (MAXS + 1)) [n_seg, s_1..s_MAXS]; whist (float, W x HS_W*MAXS) per segment slot
@@ -78,6 +80,19 @@ BRIDGED = 1.0e30
 XI_TOUCH = 1.0e-30
 
 
-def hist_width(rolling: bool) -> int:
-    """Floats per neighbour in a history row."""
-    return 2 if rolling else 1
+def hist_width(rolling: bool, bonds: bool = False) -> int:
+    """Floats per neighbour in a history row (the bond flag, if any, is the last)."""
+    return 1 + int(bool(rolling)) + int(bool(bonds))
+
+
+# the substep's cohesion variants (a template argument of the pair pass, kernels._disc_pairs)
+COH_PLAIN, COH_BRIDGES, COH_BONDS = 0, 1, 2
+
+
+def cohesion_mode(law) -> int:
+    """The pair pass's variant for a law: bridges, bonds or neither."""
+    if law.cohesion_range_m > 0.0:
+        return COH_BRIDGES
+    if law.bond_strength_N > 0.0:
+        return COH_BONDS
+    return COH_PLAIN

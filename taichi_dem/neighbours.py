@@ -152,20 +152,20 @@ def _wall_table(state: ti.template(), props: ti.template(), cells: ti.template()
 @ti.kernel
 def rebuild(state: nd, props: nd, cells: nd, nbr: nd, hist: nd, wnbr_old: nd, whist_old: nd,
             wnbr_new: nd, whist_new: nd, geo: nd, iaux: nd, wlist: nd, cof: nd, n: ti.i32,
-            rolling: ti.template(), clumps: ti.template()) -> ti.i32:
+            rolling: ti.template(), clumps: ti.template(), bonds: ti.template()) -> ti.i32:
     """Linked cells (cell >= largest diameter + skin, discs counting-sorted by cell), then each
     disc's sorted Verlet list of partners within r_i + r_j + skin, and a wall-table row for each
     disc with segments within r_i + skin, carrying the tangential and rolling history across by
     matching partner ids.  A disc's list and history are rebuilt in place (each disc reads only its
     own old row, copied first into a local array of NBR_CAP slots), so they are not double-buffered;
-    the small wall table is.
+    the small wall table is.  With ``bonds`` each slot's last float is its bond flag, carried too.
 
     With ``clumps``, ``cof`` (N,) gives each disc's clump (-1: free) and two members of one clump
     are never listed (a clump is rigid: its members do not touch each other).
 
     Returns flags | (number of discs near segments << 8); WALL_OVERFLOW asks the host for a larger
     wall table (nothing is written to it then) and to call again."""
-    hw = ti.static(L.hist_width(rolling))
+    hw = ti.static(L.hist_width(rolling, bonds))
     ncx = _i(geo, L.NCX)
     ncy = _i(geo, L.NCY)
     cap = _i(geo, L.CELLCAP)                 # 0: no limit
@@ -311,10 +311,10 @@ def rebuild_walls(state: nd, props: nd, cells: nd, nbr: nd, wnbr_old: nd, whist_
 
 @ti.kernel
 def widen_rows(nbr: nd, hist: nd, nbr_new: nd, hist_new: nd, n: ti.i32, maxn: ti.i32,
-               maxn_new: ti.i32, rolling: ti.template()):
+               maxn_new: ti.i32, rolling: ti.template(), bonds: ti.template()):
     """Copy the neighbour rows and their history into rows of maxn_new >= maxn slots (the wall
     slot moves to the end of the wider row; new slots are zero)."""
-    hw = ti.static(L.hist_width(rolling))
+    hw = ti.static(L.hist_width(rolling, bonds))
     for i in range(n):
         for k in range(maxn_new + 2):
             nbr_new[i, k] = 0
@@ -327,12 +327,12 @@ def widen_rows(nbr: nd, hist: nd, nbr_new: nd, hist_new: nd, n: ti.i32, maxn: ti
             hist_new[i, k] = hist[i, k]
 
 @ti.kernel
-def mirror_history(nbr: nd, hist: nd, n: ti.i32, rolling: ti.template()):
+def mirror_history(nbr: nd, hist: nd, n: ti.i32, rolling: ti.template(), bonds: ti.template()):
     """Copy each pair's history from the lower id's slot into the higher id's (the spring xi is
     the same seen from either disc, the rolling moment opposite: contact.linear_law's signs), so
     that both slots hold it whatever block size the saving run used.  Only higher ids' slots for
     lower partners are written, only lower ids' slots for higher partners read: no race."""
-    hw = ti.static(L.hist_width(rolling))
+    hw = ti.static(L.hist_width(rolling, bonds))
     for i in range(n):
         for k in range(nbr[i, 0]):
             j = nbr[i, 1 + k]
@@ -342,3 +342,5 @@ def mirror_history(nbr: nd, hist: nd, n: ti.i32, rolling: ti.template()):
                         hist[i, hw * k] = hist[j, hw * b]
                         if ti.static(rolling):
                             hist[i, hw * k + 1] = -hist[j, hw * b + 1]
+                        if ti.static(bonds):
+                            hist[i, hw * k + hw - 1] = hist[j, hw * b + hw - 1]   # the bond flag

@@ -125,6 +125,15 @@ class LinearSpringDashpot:
     cohesion_range_m, lambda = cohesion_range_m / BRIDGE_DECAY (the exponential bridge force of
     Richefeu, El Youssoufi & Radjai 2006, Phys. Rev. E 73, 051304, with the force cohesion_N in
     contact); a bridge forms only on contact, so parting and approaching differ (hysteresis).
+
+    bond_strength_N >= 0 [N]: > 0 allows contact bonds (disc-disc only), made by
+    ``Simulation.bond_contacts()`` between discs touching at that moment (the bank, not the spoil).
+    A bonded pair is the contact-bond model of Potyondy & Cundall (2004, Int. J. Rock Mech. Min.
+    Sci. 41, 1329, Sec. 2.2.1) without its moment: the normal spring k_n delta acts in tension too
+    and the tangential spring has no Coulomb cap, until the spring tension -k_n delta exceeds
+    bond_strength_N or the spring shear |k_t xi| exceeds bond_shear_strength_N (None: the same
+    value); the bond then breaks for good and the pair is an ordinary contact (or apart).  The
+    springs' stored energy at the break goes into the dissipated energy.  Exclusive of the bridges.
     """
 
     k_n: float
@@ -135,6 +144,8 @@ class LinearSpringDashpot:
     cohesion_N: float = 0.0
     clip_normal: bool = True
     cohesion_range_m: float = 0.0
+    bond_strength_N: float = 0.0
+    bond_shear_strength_N: float | None = None
 
     def __post_init__(self):
         checks = [
@@ -145,7 +156,10 @@ class LinearSpringDashpot:
             ("rolling_friction", self.rolling_friction, 0.0, math.inf, True),
             ("cohesion_N", self.cohesion_N, 0.0, math.inf, True),
             ("cohesion_range_m", self.cohesion_range_m, 0.0, math.inf, True),
+            ("bond_strength_N", self.bond_strength_N, 0.0, math.inf, True),
         ]
+        if self.bond_shear_strength_N is not None:
+            checks.append(("bond_shear_strength_N", self.bond_shear_strength_N, 0.0, math.inf, False))
         for name, val, lo, hi, lo_closed in checks:
             try:
                 v = float(val)
@@ -157,6 +171,26 @@ class LinearSpringDashpot:
                 raise ValueError(f"LinearSpringDashpot.{name}={val!r} is outside the allowed range {rng}")
         if self.clip_normal:
             damping_ratio_clipped(self.restitution)  # raises for an unreachable restitution
+        if self.bond_strength_N > 0.0 and self.cohesion_range_m > 0.0:
+            raise ValueError("LinearSpringDashpot: bond_strength_N and cohesion_range_m are exclusive "
+                             "(contact bonds or capillary-style bridges, not both)")
+        if self.bond_shear_strength_N is not None and not self.bond_strength_N > 0.0:
+            raise ValueError("LinearSpringDashpot.bond_shear_strength_N needs bond_strength_N > 0")
+
+    @property
+    def bonds(self) -> bool:
+        """True when the law allows contact bonds (bond_strength_N > 0)."""
+        return self.bond_strength_N > 0.0
+
+    @property
+    def bond_shear_N(self) -> float:
+        """The bond's shear strength [N] (bond_shear_strength_N, or bond_strength_N when None)."""
+        return self.bond_strength_N if self.bond_shear_strength_N is None else float(self.bond_shear_strength_N)
+
+    @property
+    def bond_break_gap_m(self) -> float:
+        """Gap [m] at which a bonded pair pulled straight apart breaks: bond_strength_N / k_n."""
+        return self.bond_strength_N / self.k_n
 
     @property
     def k_t(self) -> float:
@@ -177,4 +211,5 @@ class LinearSpringDashpot:
         return dict(k_n=self.k_n, restitution=self.restitution, friction=self.friction,
                     k_t_ratio=self.k_t_ratio, rolling_friction=self.rolling_friction,
                     cohesion_N=self.cohesion_N, clip_normal=self.clip_normal,
-                    cohesion_range_m=self.cohesion_range_m)
+                    cohesion_range_m=self.cohesion_range_m, bond_strength_N=self.bond_strength_N,
+                    bond_shear_strength_N=self.bond_shear_strength_N)

@@ -80,7 +80,16 @@ class Scene:
         if skin is not None and law.cohesion_range_m > 0.0 and not skin > law.cohesion_range_m:
             raise ValueError(f"skin={skin!r} must exceed law.cohesion_range_m={law.cohesion_range_m!r} (m): "
                              "a bridged pair must stay in the Verlet lists until it ruptures")
+        if wall_law is not None and wall_law.bonds:
+            raise ValueError(f"wall_law.bond_strength_N={wall_law.bond_strength_N!r}: bonds are disc-disc "
+                             "only; give the wall law bond_strength_N=0")
+        if skin is not None and law.bonds and not skin > law.bond_break_gap_m:
+            raise ValueError(f"skin={skin!r} must exceed law.bond_strength_N / law.k_n = "
+                             f"{law.bond_break_gap_m!r} (m): a bonded pair must stay in the Verlet lists "
+                             "until it breaks")
         self.law = law
+        if wall_law is None and law.bonds:
+            wall_law = dataclasses.replace(law, bond_strength_N=0.0, bond_shear_strength_N=None)
         if wall_law is None and law.cohesion_range_m > 0.0:
             wall_law = dataclasses.replace(law, cohesion_range_m=0.0)    # walls: the contact pull only
         self.wall_law = wall_law if wall_law is not None else law
@@ -390,9 +399,9 @@ class Scene:
     def skin(self) -> float:
         if self._skin_user is not None:
             return float(self._skin_user)
-        # a bridged pair stays listed while its gap is under the skin (neighbours.rebuild)
+        # a bridged or bonded pair stays listed while its gap is under the skin (neighbours.rebuild)
         rmax = float(np.max(self._r)) if len(self._r) else 0.0       # no discs yet: the range alone
-        return max(0.25 * rmax, 1.25 * self.law.cohesion_range_m)
+        return max(0.25 * rmax, 1.25 * self.law.cohesion_range_m, 2.0 * self.law.bond_break_gap_m)
 
     def radii(self) -> np.ndarray:
         """Disc radii (N,) [m]."""
