@@ -251,6 +251,10 @@ BAD = [
     (lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0], [3.0, 0, 1.0]]}), "shape: members.1"),
     (lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0]] * 5}), "shape.members"),
     (lambda d: d.update(shape={"kind": "disc", "members": [[0, 0, 1.0], [0.5, 0, 1.0]]}), "shape: members: only for kind: clump"),
+    (lambda d: d["contact"].update(bond_strength_N=-1.0), "contact.bond_strength_N"),
+    (lambda d: d["contact"].update(bond_shear_strength_N=10.0), "bond_shear_strength_N needs bond_strength_N"),
+    (lambda d: d["contact"].update(bond_strength_N=10.0, cohesion_range_m=1e-3),
+     "contact: bond_strength_N and cohesion_range_m are exclusive"),
 ]
 
 

@@ -42,6 +42,18 @@ def test_bridge_range_is_a_length_and_stays_off_the_walls():
     assert m.wall_law().cohesion_range_m == 0.0 and m.wall_law().cohesion_N == 0.0
 
 
+def test_bond_strengths_scale_as_the_cohesion_and_stay_off_the_walls():
+    # a bond's strength is a pull-off force: F ~ r keeps the tensile strength F / (2 r t) at every r
+    m = with_contact(MaterialSpec(name="cg"), bond_strength_N=200.0, bond_shear_strength_N=80.0)
+    r = m.bed.radius_m
+    half = m.contact_at(0.5 * r, thickness_m=2.0)
+    assert half["bond_strength_N"] == pytest.approx(200.0) and half["bond_shear_strength_N"] == pytest.approx(80.0)
+    assert m.law().bond_strength_N == 200.0 and m.law().bond_shear_N == 80.0
+    assert m.wall_law().bond_strength_N == 0.0 and not m.wall_law().bonds
+    plain = with_contact(MaterialSpec(name="cg"), bond_strength_N=50.0)
+    assert plain.contact_at(0.25 * r)["bond_shear_strength_N"] is None and plain.law().bond_shear_N == 50.0
+
+
 def test_cohesion_exponent_zero_keeps_cohesion():
     m = cohesive(cohesion_exponent=0.0)
     assert m.contact_at(0.5 * m.bed.radius_m)["cohesion_N"] == pytest.approx(100.0)

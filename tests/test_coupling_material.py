@@ -5,6 +5,7 @@ the DEM ran, and the DEM's own laws are the ones the material gives."""
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -79,7 +80,8 @@ def test_a_config_without_material_keeps_its_bed_keys():
 
     from coupling.core.bed_spec import BED_FORMAT
     old = {k: v for k, v in asdict(spec).items()
-           if k not in ("cohesion_N", "wall_friction", "material", "cohesion_range_m")}
+           if k not in ("cohesion_N", "wall_friction", "material", "cohesion_range_m",
+                            "bond_strength_N", "bond_shear_strength_N", "clump_members")}
     old["format"] = BED_FORMAT
     assert spec.key() == hashlib.sha256(json.dumps(old, sort_keys=True).encode()).hexdigest()[:20]
     assert spec.key() != replace(spec, cohesion_N=1.0).key()
@@ -101,9 +103,14 @@ def test_bad_materials_are_refused_with_the_key(tmp_path):
     clump = yaml.safe_load((CONFIGS / "materials" / "gravel.yaml").read_text())
     clump["shape"] = {"kind": "clump", "members": [[-0.4, 0.0, 0.7], [0.4, 0.0, 0.7]]}
     (tmp_path / "clumpy.yaml").write_text(yaml.safe_dump(clump))
-    with pytest.raises(ConfigError) as e:
-        load_config(_material_config(tmp_path, material="clumpy.yaml"))    # relative to the config
-    assert e.value.errors[0].startswith("bed.material: 'gravel' is made of clumps")
+    import taichi_dem as td
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(td.Simulation, "add_clumps", None, raising=False)      # an engine without clumps
+        with pytest.raises(ConfigError) as e:
+            load_config(_material_config(tmp_path, material="clumpy.yaml"))    # relative to the config
+    assert e.value.errors[0].startswith("bed.material: shape.kind: 'clump' needs taichi_dem.Simulation.add_clumps")
+    load_config(_material_config(tmp_path, material="clumpy.yaml"))          # this engine builds clumps
 
 
 def test_the_resolved_config_reruns_and_the_digest_follows_the_file(tmp_path):
@@ -126,8 +133,10 @@ def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runti
     # common earth as the library states it, but with the bench's stiffness per metre of depth
     # (5e7 N/m over the 3.4 m bucket): the library's uncalibrated 1e6 N/m lets 0.16 m discs dropped
     # from the lattice sink into the floor
+    # and contact bonds, which the settled bed gets before the bucket arrives
     raw = yaml.safe_load((CONFIGS / "materials" / "common_earth.yaml").read_text())
     raw["contact"]["k_n_N_m"] = 1.5e7
+    raw["contact"]["bond_strength_N"] = 200.0
     (tmp_path / "stiff_earth.yaml").write_text(yaml.safe_dump(dict(raw, name="stiff_earth")))
     out = tmp_path / "run"
     cfg_path = _material_config(tmp_path, material="stiff_earth.yaml", duration_s=0.6)
@@ -138,6 +147,11 @@ def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runti
     assert bc["material"] == "stiff_earth" and s["status"] == "ok"
     assert bc["cohesion_N"] == pytest.approx(bc["thickness_m"] * mat.contact.cohesion_N
                                              * bc["disc_radius_m"] / mat.coarse_graining.reference_radius_m)
+    assert bc["bond_strength_N"] == pytest.approx(bc["thickness_m"] * 200.0
+                                                  * bc["disc_radius_m"] / mat.coarse_graining.reference_radius_m)
+    # every touching pair of the settled bank was bonded (1.4 contacts per disc here: rattlers have none)
+    # and the bonds left are the ones the bucket did not break
+    assert s["dem_bonds_made"] > s["n_discs"] and 0 < s["dem_bonds_left"] <= s["dem_bonds_made"]
     # the bed settled at the material's density: bulk = area fraction x solid density (0.75-0.91)
     assert 0.75 < s["bed_bulk_density_kg_m3"] / mat.contact.solid_density_kg_m3 < 0.91
     from coupling.core.resolution_rule import RESOLVED_DEPTH_IN_DIAMETERS
@@ -158,3 +172,33 @@ def test_a_bridged_material_reaches_the_dem_scaled_as_a_length(tmp_path, taichi_
     sim = make_simulation(td, spec)
     assert sim.law.cohesion_range_m == pytest.approx(0.001 * s) and sim.wall_law.cohesion_range_m == 0.0
     assert sim.skin > sim.law.cohesion_range_m
+
+
+def test_a_coupled_dig_on_a_clump_material(tmp_path, taichi_runtime):
+    # the coupled bed of a clump material is made of its clumps: every disc a member, the template's
+    # members per clump, settled at the material's density, and the dig runs on it
+    import taichi_dem as td
+
+    raw = yaml.safe_load((CONFIGS / "materials" / "dry_sand_clumps.yaml").read_text())
+    raw["contact"]["k_n_N_m"] = 1.5e7                  # the bench's stiffness per metre (see above)
+    (tmp_path / "stiff_clumps.yaml").write_text(yaml.safe_dump(dict(raw, name="stiff_clumps")))
+    out = tmp_path / "run"
+    cfg_path = _material_config(tmp_path, material="stiff_clumps.yaml", duration_s=1.2)
+    assert main([str(cfg_path), "--out", str(out), "--quiet", "--set", f"bed.cache_dir={tmp_path / 'beds'}"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    bc = s["bed_contact"]
+    assert bc["shape"] == "clump" and bc["clump_members"] == raw["shape"]["members"]
+    (bed_sim,) = (tmp_path / "beds").glob("*/bed.sim")
+    sim = td.Simulation.load(bed_sim)
+    k = len(raw["shape"]["members"])
+    assert sim.n_clumps > 50 and sim.n_discs == k * sim.n_clumps == s["n_discs"]
+    assert np.all(sim.clump_of_disc() >= 0)
+    # mass: each clump is rho times its union's area (overlaps once) times the thickness
+    area = td.clump_geometry(np.asarray(raw["shape"]["members"]) * bc["disc_radius_m"])["area_m2"]
+    sizes = np.sqrt(sim.clump_masses() / (bc["solid_density_kg_m3"] * area * bc["thickness_m"]))
+    spread = bc["radius_spread"]
+    assert sizes.min() > 1 - spread - 1e-9 and sizes.max() < 1 + spread + 1e-9
+    assert 0.6 < s["bed_bulk_density_kg_m3"] / bc["solid_density_kg_m3"] < 0.91
+    # the teeth reached the clumps, and the overlaps are contacts' (the members' own overlap is not one)
+    assert s["teeth_engaged_time_s"] > 0.0 and s["peak_cutting_resistance_N"] > 0.0
+    assert 0.0 < s["max_overlap_ratio"] < 0.3

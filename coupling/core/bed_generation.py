@@ -8,9 +8,11 @@ toward the machine.  It is held by a floor and two end walls (static segments).
 
 Generation (``BED_FORMAT`` 4; ``TILED_FORMAT`` 2):
 
-- Beds of fewer than ``TILE_MIN_DISCS`` discs: discs on a hexagonal lattice with spacing 2 r_max,
-  jittered by ``bed.jitter`` r, radii uniform in r (1 +- spread), settled under gravity until the
-  rms disc speed falls below ``bed.settle_rms_speed_m_s`` (after at least ``bed.settle_min_s``).
+- Beds of fewer than ``TILE_MIN_DISCS`` discs, and every clump bed: discs on a hexagonal lattice
+  with spacing 2 r_max, jittered by ``bed.jitter`` r, radii uniform in r (1 +- spread), settled
+  under gravity until the rms disc speed falls below ``bed.settle_rms_speed_m_s`` (after at least
+  ``bed.settle_min_s``).  A clump bed (``spec.clump_members``) puts one clump per site, spaced by
+  its extent and turned by a random angle (:func:`add_particles`).
   The lattice collapses into a random packing (settled / filled depth ~0.87), which takes a
   physical time (~0.3-0.6 s) whatever r, i.e. a number of steps ~ 1/dt ~ 1/r: the cost grows as
   N^1.5 and a ~1M-disc bed would take hours.  Then :func:`drain`: the bed's slowest elastic mode
@@ -44,7 +46,7 @@ from typing import Callable
 
 import numpy as np
 
-from coupling.core.bed_spec import BedSpec, bed_walls, coarse_spec, lattice_shape, tiled
+from coupling.core.bed_spec import BedSpec, bed_walls, coarse_spec, lattice_shape, particle_extent_m, tiled
 
 log = logging.getLogger("coupling.core.bed")
 
@@ -61,11 +63,15 @@ def lattice(spec: BedSpec) -> tuple[np.ndarray, np.ndarray]:
     """Disc centres (N, 2) and radii (N,) filling the bed box on a jittered hexagonal lattice.
 
     Spacing a = 2 r_max (1 + 1e-3) so no two discs overlap; jitter displaces each centre by at
-    most jitter * (a/2 - r_i) in each direction, which keeps them apart.
+    most jitter * (a/2 - r_i) in each direction, which keeps them apart.  A clump bed
+    (``spec.clump_members``) puts its clumps' centroids on the sites instead, with r_max the largest
+    clump's extent and r_i the sizes (each clump's extent is its size times the template's,
+    :func:`add_particles`).
     """
     rng = np.random.default_rng(spec.seed)
     r0, s = spec.radius_m, spec.radius_spread
-    r_max = r0 * (1.0 + s)
+    unit = particle_extent_m(spec) / (r0 * (1.0 + s))   # a particle's extent / its size (1: a disc)
+    r_max = particle_extent_m(spec)
     a = 2.0 * r_max * (1.0 + 1e-3)
     dy = a * np.sqrt(3.0) / 2.0                      # hexagonal row spacing
     width = spec.x_max_m - spec.x_min_m
@@ -78,19 +84,34 @@ def lattice(spec: BedSpec) -> tuple[np.ndarray, np.ndarray]:
     y = spec.floor_y_m + r_max + jj * dy
     pts = np.stack([x.ravel(), y.ravel()], axis=1)
     radii = rng.uniform(r0 * (1 - s), r0 * (1 + s), len(pts)) if s > 0 else np.full(len(pts), r0)
-    room = np.maximum(0.5 * a - radii, 0.0)[:, None]
+    room = np.maximum(0.5 * a - (radii if spec.clump_members is None else unit * radii), 0.0)[:, None]
     pts = pts + spec.jitter * room * rng.uniform(-1.0, 1.0, pts.shape)
     return pts, radii
 
 
+def add_particles(sim, spec: BedSpec, x: np.ndarray, size: np.ndarray) -> None:
+    """The bed's particles into ``sim``: discs of radii ``size``, or for a clump bed the template
+    (``spec.clump_members`` x ``radius_m``) at centroids ``x``, scaled by ``size`` / ``radius_m`` and
+    turned by angles uniform in [0, 2 pi), drawn from a stream of their own off the bed's seed."""
+    if spec.clump_members is None:
+        sim.add_discs(x=x, radius=size, density=np.full(len(size), spec.density_kg_m3))
+        return
+    rng = np.random.default_rng([spec.seed, 1])
+    sim.add_clumps(x=x, members=np.asarray(spec.clump_members, dtype=float) * spec.radius_m,
+                   density=spec.density_kg_m3, angle=rng.uniform(0.0, 2.0 * np.pi, len(size)),
+                   scale=size / spec.radius_m)
+
+
 def make_law(td, spec: BedSpec, wall: bool = False):
     """The disc-disc law, or with ``wall`` the disc-wall (and disc-bucket) law: the bed's
-    ``wall_friction`` and no cohesion (as :meth:`coupling.core.material.MaterialSpec.wall_law`)."""
+    ``wall_friction``, no cohesion and no bonds (as :meth:`coupling.core.material.MaterialSpec.wall_law`)."""
     return td.LinearSpringDashpot(k_n=spec.k_n_N_m, restitution=spec.restitution,
                                   friction=spec.disc_wall_friction if wall else spec.friction,
                                   k_t_ratio=spec.k_t_ratio, rolling_friction=spec.rolling_friction,
                                   cohesion_N=0.0 if wall else spec.cohesion_N,
-                                  cohesion_range_m=0.0 if wall else spec.cohesion_range_m)
+                                  cohesion_range_m=0.0 if wall else spec.cohesion_range_m,
+                                  bond_strength_N=0.0 if wall else spec.bond_strength_N,
+                                  bond_shear_strength_N=None if wall else spec.bond_shear_strength_N)
 
 
 def make_simulation(td, spec: BedSpec):
@@ -123,7 +144,7 @@ def _settle_from_lattice(td, spec: BedSpec):
     sim = make_simulation(td, spec)
     for a, b in bed_walls(spec):
         sim.add_segment(a, b)
-    sim.add_discs(x=x, radius=r, density=np.full(len(r), spec.density_kg_m3))
+    add_particles(sim, spec, x, r)
     del x, r
     m_total = float(sim.masses().sum())
     chunk = 0.05

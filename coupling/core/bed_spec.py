@@ -53,6 +53,11 @@ class BedSpec:
     wall_friction: float | None = None   # disc-wall and disc-bucket friction; None: ``friction``
     material: str | None = None  # the materials-library file the contact law came from (bed.material)
     cohesion_range_m: float = 0.0  # rupture gap of the disc-disc bridges (m; 0: pull in contact only)
+    bond_strength_N: float = 0.0   # contact bonds' tensile strength, whole thickness (N; 0: no bonds)
+    bond_shear_strength_N: float | None = None   # their shear strength (N; None: bond_strength_N)
+    # a clump material's template: rows (dx, dy, r) in units of radius_m (None: discs); each
+    # particle is the template scaled by its size r (1 +- spread) / radius_m, at a random angle
+    clump_members: tuple[tuple[float, float, float], ...] | None = None
 
     @property
     def disc_wall_friction(self) -> float:
@@ -65,15 +70,20 @@ class BedSpec:
         return dict(material=self.material, k_n_N_m=self.k_n_N_m, restitution=self.restitution,
                     friction=self.friction, wall_friction=self.disc_wall_friction, k_t_ratio=self.k_t_ratio,
                     rolling_friction=self.rolling_friction, cohesion_N=self.cohesion_N,
-                    cohesion_range_m=self.cohesion_range_m, solid_density_kg_m3=self.density_kg_m3, radius_spread=self.radius_spread,
-                    disc_radius_m=self.radius_m, thickness_m=self.thickness_m)
+                    cohesion_range_m=self.cohesion_range_m, bond_strength_N=self.bond_strength_N,
+                    bond_shear_strength_N=self.bond_shear_strength_N,
+                    solid_density_kg_m3=self.density_kg_m3, radius_spread=self.radius_spread,
+                    disc_radius_m=self.radius_m, thickness_m=self.thickness_m,
+                    shape="disc" if self.clump_members is None else "clump",
+                    clump_members=None if self.clump_members is None else [list(m) for m in self.clump_members])
 
     def key(self) -> str:
         """sha256 of the canonical JSON of every field (and the generator version); the fields
         added for bed.material are left out at their defaults, so older beds keep their keys."""
         d = asdict(self)
         for k, default in (("cohesion_N", 0.0), ("wall_friction", None), ("material", None),
-                           ("cohesion_range_m", 0.0)):
+                           ("cohesion_range_m", 0.0), ("bond_strength_N", 0.0), ("bond_shear_strength_N", None),
+                           ("clump_members", None)):
             if d[k] == default:
                 del d[k]
         d["format"] = BED_FORMAT
@@ -120,7 +130,9 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
                    settle_max_s=b.settle_max_s,
                    arch=cfg.run.arch, precision=cfg.run.precision, gravity_m_s2=float(gravity_m_s2),
                    cohesion_N=law["cohesion_N"], wall_friction=law["wall_friction"],
-                   material=law["material"], cohesion_range_m=law["cohesion_range_m"])
+                   material=law["material"], cohesion_range_m=law["cohesion_range_m"],
+                   bond_strength_N=law["bond_strength_N"], bond_shear_strength_N=law["bond_shear_strength_N"],
+                   clump_members=law["clump_members"])
 
 
 def bed_contact(cfg, thickness_m: float) -> dict:
@@ -132,8 +144,9 @@ def bed_contact(cfg, thickness_m: float) -> dict:
     if b.material is None:
         return dict(material=None, k_n_N_m=d.k_n_N_m, restitution=d.restitution, friction=d.friction,
                     k_t_ratio=d.k_t_ratio, rolling_friction=d.rolling_friction, cohesion_N=0.0,
-                    cohesion_range_m=0.0, wall_friction=None, solid_density_kg_m3=b.solid_density_kg_m3,
-                    radius_spread=b.radius_spread)
+                    cohesion_range_m=0.0, bond_strength_N=0.0, bond_shear_strength_N=None,
+                    wall_friction=None, solid_density_kg_m3=b.solid_density_kg_m3,
+                    radius_spread=b.radius_spread, clump_members=None)
     from coupling.core.material import load_material
 
     mat = load_material(b.material)
@@ -141,9 +154,12 @@ def bed_contact(cfg, thickness_m: float) -> dict:
     g = mat.coarse_graining
     return dict(material=mat.name, k_n_N_m=c["k_n"], restitution=c["restitution"], friction=c["friction"],
                 k_t_ratio=c["k_t_ratio"], rolling_friction=c["rolling_friction"], cohesion_N=c["cohesion_N"],
-                cohesion_range_m=c["cohesion_range_m"],
+                cohesion_range_m=c["cohesion_range_m"], bond_strength_N=c["bond_strength_N"],
+                bond_shear_strength_N=c["bond_shear_strength_N"],
                 wall_friction=mat.contact.wall_friction, solid_density_kg_m3=mat.contact.solid_density_kg_m3,
                 radius_spread=mat.bed.radius_spread, reference_radius_m=g.reference_radius_m,
+                clump_members=tuple(tuple(float(v) for v in m) for m in mat.shape.members)
+                if mat.shape.kind == "clump" else None,
                 k_n_exponent=g.k_n_exponent, cohesion_exponent=g.cohesion_exponent)
 
 
@@ -156,15 +172,30 @@ def bed_walls(spec: BedSpec) -> list[tuple[tuple[float, float], tuple[float, flo
 
 
 
+def particle_extent_m(spec: BedSpec) -> float:
+    """The largest particle's radius [m] about its centre: r_max = r (1 + spread) for discs, the
+    template's extent (``taichi_dem.clump_geometry``) times (1 + spread) for clumps."""
+    scale = spec.radius_m * (1.0 + spec.radius_spread)
+    if spec.clump_members is None:
+        return scale
+    from taichi_dem import clump_geometry
+
+    return scale * clump_geometry(np.asarray(spec.clump_members, dtype=float))["extent_m"]
+
+
 def estimated_discs(spec: BedSpec) -> float:
-    """Discs the lattice puts in the bed box (hexagonal, spacing 2 r_max): box area / (2 sqrt(3) r_max^2)."""
-    r_max = spec.radius_m * (1.0 + spec.radius_spread)
-    return (spec.x_max_m - spec.x_min_m) * spec.fill_height_m / (2.0 * np.sqrt(3.0) * r_max ** 2)
+    """Discs the lattice puts in the bed box (hexagonal, spacing 2 e for the largest particle's
+    extent e): box area / (2 sqrt(3) e^2) sites, times the members of a clump."""
+    e = particle_extent_m(spec)
+    per_site = 1 if spec.clump_members is None else len(spec.clump_members)
+    return per_site * (spec.x_max_m - spec.x_min_m) * spec.fill_height_m / (2.0 * np.sqrt(3.0) * e ** 2)
 
 
 def tiled(spec: BedSpec) -> bool:
-    """Whether the bed is refined from the bed of twice the radius rather than settled from a lattice."""
-    return TILE_MIN_DISCS is not None and bool(estimated_discs(spec) >= TILE_MIN_DISCS)
+    """Whether the bed is refined from the bed of twice the radius rather than settled from a lattice
+    (never a clump bed: the refinement copies a disc packing)."""
+    return (TILE_MIN_DISCS is not None and spec.clump_members is None
+            and bool(estimated_discs(spec) >= TILE_MIN_DISCS))
 
 
 def coarse_spec(spec: BedSpec) -> BedSpec:
@@ -175,7 +206,7 @@ def coarse_spec(spec: BedSpec) -> BedSpec:
 
 def lattice_shape(spec: BedSpec) -> tuple[int, int]:
     """(rows, columns) of the hexagonal lattice :func:`lattice` fills the bed box with."""
-    r_max = spec.radius_m * (1.0 + spec.radius_spread)
+    r_max = particle_extent_m(spec)
     a = 2.0 * r_max * (1.0 + 1e-3)
     dy = a * np.sqrt(3.0) / 2.0
     width = spec.x_max_m - spec.x_min_m

@@ -460,9 +460,13 @@ def check_material(cfg: CouplingConfig) -> None:
     except ConfigError as exc:
         raise ConfigError([f"bed.material: {e}" for e in exc.errors]) from None
     errs = []
-    if mat.shape.kind != "disc":
-        errs.append(f"bed.material: {mat.name!r} is made of {mat.shape.kind}s; the coupled bed is generated "
-                    f"from discs only (allowed: a material with shape.kind: disc)")
+    if mat.shape.kind == "clump":
+        from coupling.core.material import require_engine_shape
+
+        try:
+            require_engine_shape(mat)           # clumps need an engine with add_clumps
+        except ConfigError as exc:
+            errs += [f"bed.material: {e}" for e in exc.errors]
     for sec, keys in MATERIAL_KEYS.items():
         given = getattr(cfg, sec).model_fields_set
         errs += [f"{sec}.{k}: also set by bed.material ({mat.name}); remove one of the two" for k in keys

@@ -43,8 +43,8 @@ from coupling.core.config import ConfigError, format_validation_error
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "configs" / "materials"
 # the materials library (configs/materials/NAME.yaml): the names every library check iterates
-LIBRARY = ("dry_sand", "dry_sand_clumps", "moist_sand", "moist_sand_clumps", "common_earth", "gravel",
-           "blasted_overburden")
+LIBRARY = ("dry_sand", "dry_sand_clumps", "moist_sand", "moist_sand_clumps", "common_earth", "common_earth_clumps",
+           "gravel", "blasted_overburden", "blasted_overburden_clumps")
 TARGET_KEYS = ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
                "bulk_density_kg_m3", "bulk_stiffness_Pa")
 
@@ -70,6 +70,25 @@ class ContactSection(_Section):
         description="capillary-style bridges: rupture gap (m) at the reference radius, scaled with r "
                     "(a length); the pull cohesion_N exp(-4 s / range) holds across a gap s after "
                     "contact (taichi_dem.LinearSpringDashpot); 0: the pull ends when the particles part")
+    bond_strength_N: float = Field(
+        0.0, ge=0.0, le=1e9,
+        description="contact bonds of the settled bank: tensile strength of a bond (N per m of depth, "
+                    "at the reference radius, scaled with r as cohesion_N); the beds that stand for "
+                    "the bank (bench bed, shear box, compression) bond every touching pair once "
+                    "settled, a poured heap (spoil) never (taichi_dem.LinearSpringDashpot); 0: none")
+    bond_shear_strength_N: Optional[float] = Field(
+        None, gt=0.0, le=1e9,
+        description="a bond's shear strength (N per m of depth, scaled as bond_strength_N); "
+                    "null: bond_strength_N")
+
+    @model_validator(mode="after")
+    def _one_cohesion_kind(self):
+        if self.bond_strength_N > 0.0 and self.cohesion_range_m > 0.0:
+            raise ValueError("bond_strength_N and cohesion_range_m are exclusive (contact bonds or "
+                             "capillary-style bridges, not both)")
+        if self.bond_shear_strength_N is not None and not self.bond_strength_N > 0.0:
+            raise ValueError("bond_shear_strength_N needs bond_strength_N > 0")
+        return self
 
 
 class CoarseGrainingSection(_Section):
@@ -215,7 +234,7 @@ class TestsSection(_Section):
 
 
 SEARCHABLE = ("friction", "wall_friction", "rolling_friction", "cohesion_N", "cohesion_range_m", "k_n_N_m",
-              "restitution", "k_t_ratio")
+              "restitution", "k_t_ratio", "bond_strength_N")
 # bulk density is met in closed form (solid_density_kg_m3 = target / area fraction), never searched
 FITTABLE = tuple(k for k in TARGET_KEYS if k != "bulk_density_kg_m3")
 
@@ -303,7 +322,8 @@ class MaterialSpec(_Section):
         """The contact law's parameters (``taichi_dem.LinearSpringDashpot`` keywords) for a bed of mean
         radius ``radius_m`` (default: this file's ``bed.radius_m``) and discs ``thickness_m`` thick,
         by the coarse-graining rule (:class:`CoarseGrainingSection`):
-        k_n = t k_n_N_m (r / r_ref)^n_k [N/m], cohesion = t cohesion_N (r / r_ref)^n_c [N]."""
+        k_n = t k_n_N_m (r / r_ref)^n_k [N/m], cohesion = t cohesion_N (r / r_ref)^n_c [N], and the
+        bonds' strengths as the cohesion (a pull-off force: F ~ r keeps the strength F / (2 r t))."""
         c, g = self.contact, self.coarse_graining
         r = self.bed.radius_m if radius_m is None else float(radius_m)
         if not (r > 0.0 and thickness_m > 0.0):
@@ -312,7 +332,10 @@ class MaterialSpec(_Section):
         return dict(k_n=thickness_m * c.k_n_N_m * s ** g.k_n_exponent, restitution=c.restitution,
                     friction=c.friction, k_t_ratio=c.k_t_ratio, rolling_friction=c.rolling_friction,
                     cohesion_N=thickness_m * c.cohesion_N * s ** g.cohesion_exponent,
-                    cohesion_range_m=c.cohesion_range_m * s)     # a length: scales as r
+                    cohesion_range_m=c.cohesion_range_m * s,     # a length: scales as r
+                    bond_strength_N=thickness_m * c.bond_strength_N * s ** g.cohesion_exponent,
+                    bond_shear_strength_N=None if c.bond_shear_strength_N is None else
+                    thickness_m * c.bond_shear_strength_N * s ** g.cohesion_exponent)
 
     def law(self, **over):
         """The particle-particle contact law (``taichi_dem.LinearSpringDashpot``, thickness 1 m) at this
@@ -324,8 +347,9 @@ class MaterialSpec(_Section):
         return td.LinearSpringDashpot(**d)
 
     def wall_law(self, **over):
-        """The particle-wall law: the particle law with ``wall_friction`` and no cohesion."""
-        d = dict(friction=self.contact.wall_friction, cohesion_N=0.0, cohesion_range_m=0.0)
+        """The particle-wall law: the particle law with ``wall_friction``, no cohesion and no bonds."""
+        d = dict(friction=self.contact.wall_friction, cohesion_N=0.0, cohesion_range_m=0.0,
+                 bond_strength_N=0.0, bond_shear_strength_N=None)
         d.update(over)
         return self.law(**d)
 

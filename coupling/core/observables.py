@@ -34,9 +34,12 @@ def near_box(points: np.ndarray, segments: np.ndarray, margin_m: float) -> np.nd
     return np.nonzero(np.all((points >= lo) & (points <= hi), axis=1))[0]
 
 
-def max_overlap_ratio(x: np.ndarray, r: np.ndarray, segments_world: np.ndarray) -> float:
+def max_overlap_ratio(x: np.ndarray, r: np.ndarray, segments_world: np.ndarray,
+                      clump_of_disc: np.ndarray | None = None) -> float:
     """Largest contact overlap as a fraction of radius: disc-disc (r_i + r_j - d) / min(r_i, r_j)
-    and disc-segment (r - d) / r, over all discs and the given (S, 2, 2) segments. 0 if none touch."""
+    and disc-segment (r - d) / r, over all discs and the given (S, 2, 2) segments. 0 if none touch.
+    clump_of_disc: per disc its clump (-1: free); members of one clump overlap by design, not by
+    contact, and are left out."""
     from scipy.spatial import cKDTree
 
     worst = 0.0
@@ -45,6 +48,9 @@ def max_overlap_ratio(x: np.ndarray, r: np.ndarray, segments_world: np.ndarray) 
     for k in range(0, len(pairs), OVERLAP_CHUNK):
         i, j = pairs[k:k + OVERLAP_CHUNK, 0], pairs[k:k + OVERLAP_CHUNK, 1]
         ov = r[i] + r[j] - np.hypot(x[i, 0] - x[j, 0], x[i, 1] - x[j, 1])
+        if clump_of_disc is not None:
+            ci, cj = clump_of_disc[i], clump_of_disc[j]
+            ov = np.where((ci >= 0) & (ci == cj), 0.0, ov)
         worst = max(worst, float(np.max(ov / np.minimum(r[i], r[j]))))
     del pairs
     for a, b in segments_world:
@@ -68,8 +74,10 @@ class Observables:
     (``rope_lines`` of the adapters; the paper model's: :func:`paper_rope_lines`)."""
 
     def __init__(self, geo: BucketGeometry, masses_kg: np.ndarray, radii_m: np.ndarray,
-                 bulk_density_kg_m3: float, walls_m: np.ndarray):
+                 bulk_density_kg_m3: float, walls_m: np.ndarray, clump_of_disc: np.ndarray | None = None):
         self.geo = geo
+        self.clump_of_disc = (None if clump_of_disc is None or not np.any(clump_of_disc >= 0)
+                              else np.asarray(clump_of_disc))
         self.masses_kg = masses_kg
         self.radii_m = radii_m
         self.bulk_density_kg_m3 = float(bulk_density_kg_m3)
@@ -78,7 +86,7 @@ class Observables:
     @classmethod
     def for_bed(cls, geo, sim, bed, spec) -> "Observables":
         return cls(geo, sim.masses(), sim.radii(), bed.bulk_density_kg_m3,
-                   np.array(bed_walls(spec), dtype=float))
+                   np.array(bed_walls(spec), dtype=float), sim.clump_of_disc())
 
     # ---------------------------------------------------------------- frames
     def bucket_segments_world(self, pose) -> np.ndarray:
@@ -108,7 +116,8 @@ class Observables:
                    cutting_resistance_N=math.hypot(teeth.fx_N, teeth.fy_N),
                    cutting_moment_Nm=teeth.moment_Nm, payload_discs=float(n_in),
                    tip_x_m=float(tip[0]), tip_y_m=float(tip[1]), dem_substep=float(substeps),
-                   max_overlap_ratio=max_overlap_ratio(positions, self.radii_m, self.segments_world(pose)),
+                   max_overlap_ratio=max_overlap_ratio(positions, self.radii_m, self.segments_world(pose),
+                                                       self.clump_of_disc),
                    **self.outside_contacts(positions, pose))
         if energies is not None:
             # the bed's energy ledger (taichi_dem Simulation.energies), J; the bucket is the last body

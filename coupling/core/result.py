@@ -54,6 +54,8 @@ class RunResult:
     floor_angle_in_frame_rad: float = 0.0            # the floor's heel-to-lip direction in the bucket frame
     initial_energies_J: dict | None = None           # physical front end: its stored energies at t = 0
     bed_contact: dict | None = None                  # the bed's contact law and particles (SI) and its material
+    dem_bonds_made: int = 0                          # contact bonds the settled bed got (bonded materials)
+    dem_bonds_left: int = 0                          # ... of which intact at the end (the rest the bucket broke)
 
     def summary(self) -> dict:
         """``summary.json``: non-finite floats as null."""
@@ -191,6 +193,7 @@ class RunResult:
         out["bucket_length_in_diameters"] = (self.bucket_length_m / (2.0 * self.disc_radius_m)
                                              if math.isfinite(self.bucket_length_m) else None)
         out["bed_contact"] = self.bed_contact
+        out["dem_bonds_made"], out["dem_bonds_left"] = self.dem_bonds_made, self.dem_bonds_left
         # carry angle: the floor's heel-to-lip line against the horizontal while carrying, + lip up
         carry = self._phase_rows(a, "carry")
         if carry is not None and "bucket_pitch_rad" in a:

@@ -277,7 +277,8 @@ class CoupledSession:
             floor_angle_in_frame_rad=w.geo.floor_angle_in_frame_rad,
             initial_energies_J=(self.model.energies(self.model.initial_state())
                                 if is_physical(self.model) else None),
-            bed_contact=w.spec.contact_summary())
+            bed_contact=w.spec.contact_summary(), dem_bonds_made=int(w.bonds0),
+            dem_bonds_left=int(sim.bond_count()))
 
     def _front_end_summary(self) -> dict:
         """What the front end was: its formulation and how the bucket's attitude was set."""

@@ -7,6 +7,7 @@ A configuration refused here (ConfigError naming the key) leaves the run folder 
 """
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,8 @@ from coupling.core.output_times import OutputTimes, make_output_times
 from coupling.core.schedule import OperatingSchedule
 from coupling.io import checkpoint as ckpt
 from mechanism import Pose
+
+log = logging.getLogger("coupling.run")
 
 
 @dataclass
@@ -46,6 +49,7 @@ class World:
     rebuilds0: tuple[int, int]       # the DEM's (full, wall-only) neighbour rebuilds before the run
     bed_wall_s: float                # the bed from the cache (or generated), wall s
     dem_build_s: float               # the DEM built from the bed (or loaded from a checkpoint), wall s
+    bonds0: int = 0                  # intact contact bonds at the start (bonded materials: the bank's)
 
     @property
     def n_discs(self) -> int:
@@ -141,7 +145,7 @@ def build_world(cfg: CouplingConfig, model, resume_from: Path | None = None) -> 
     return World(td=td, front=front, geo=geo, spec=spec, bed=bed, sim=sim, body=body, dem=dem,
                  loop=loop, times=times, schedule=schedule, observables=obs, pose0=pose0,
                  tip0_m=tip0, rebuilds0=(sim.rebuilds, sim.wall_rebuilds), bed_wall_s=bed_wall_s,
-                 dem_build_s=dem_build_s)
+                 dem_build_s=dem_build_s, bonds0=sim.bond_count())
 
 
 def _check_physical_dt(model, h_s: float) -> None:
@@ -162,6 +166,11 @@ def _build_dem(td, cfg: CouplingConfig, geo: BucketGeometry, bed_sim_path, pose0
     # damping/friction dissipation and the bucket's work, accumulated inside the substep kernel
     sim.track_energy = bool(cfg.output.bed_energy)
     body.set_pose(pose0.x_m, pose0.y_m, pose0.angle_rad, pose0.vx_m_s, pose0.vy_m_s, pose0.omega_rad_s)
+    if sim.law.bonds:
+        # a bonded material's settled bed is the bank: every pair touching now is cemented, and the
+        # bucket breaks what it cuts (a checkpoint carries the bonds left, _load_dem)
+        log.info("bed: %d contact bonds made (bond strength %.4g N)", sim.bond_contacts(),
+                 sim.law.bond_strength_N)
     return sim, body
 
 

@@ -71,6 +71,9 @@ def confined_compression(mat: MaterialSpec, *, width_m: float, height_m: float, 
     if sim is None:
         sim, prep = settled_box(mat, width_m=W, height_m=height_m, seed=seed, gravity_m_s2=gravity_m_s2,
                                 positions=positions, radii=radii, law_over=law_over)
+    # a bonded material is the bank: cemented where its settled grains touch (the density is the
+    # settled bed's, measured before)
+    bonds_made = sim.bond_contacts() if sim.law.bonds and sim.bond_count() == 0 else 0
     p, rr = np.asarray(sim.positions()), np.asarray(sim.radii())
     y_top = float(np.max(p[:, 1] + rr))
     k_n = (law_over or {}).get("k_n", mat.contact.k_n_N_m)
@@ -91,4 +94,5 @@ def confined_compression(mat: MaterialSpec, *, width_m: float, height_m: float, 
     return {"modulus_Pa": float(fit.slope), "modulus_se_Pa": float(fit.stderr), "r2": float(fit.rvalue ** 2),
             "tangent_moduli_Pa": tangent.tolist(), "sigma_Pa": sig.tolist(), "strain": eps.tolist(),
             "platen_floor_m": y0, "steps": rows, "n_discs": int(sim.n_discs), "seed": seed, "prep": prep,
+            "bonds_made": int(bonds_made), "bonds_left": int(sim.bond_count()),
             "dt_s": sim.dt, "simulated_s": float(sim.time), "wall_s": time.perf_counter() - t0}

@@ -35,7 +35,9 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
     t0 = time.perf_counter()
     W, H = float(width_m), float(height_m)
     law_over = dict(law_over or {})
-    sim = td().Simulation(law=mat.law(**law_over), wall_law=mat.wall_law(**{k: v for k, v in law_over.items() if k != "cohesion_N"}),
+    wall_over = {k: v for k, v in law_over.items()
+                 if k not in ("cohesion_N", "bond_strength_N", "bond_shear_strength_N")}
+    sim = td().Simulation(law=mat.law(**law_over), wall_law=mat.wall_law(**wall_over),
                           gravity=(0.0, -gravity_m_s2), thickness_m=1.0, dt=None,
                           domain=((-0.5 * W, -0.5 * H), (1.5 * W, 4.0 * H)))
     sim.add_segment((0.0, 0.0), (W, 0.0))

@@ -101,7 +101,8 @@ def shear_box(mat: MaterialSpec, sigma_Pa: float, *, length_m: float, height_m: 
     travel = min(travel_d * 2.0 * r, 0.35 * L)       # travel in mean diameters, at most 35 % of L, m
     D = travel + 4.0 * rmax                          # flange length
     y_top = H_fill + 6.0 * rmax
-    wall_over = {k: v for k, v in law_over.items() if k not in ("cohesion_N", "friction")}
+    wall_over = {k: v for k, v in law_over.items()
+                 if k not in ("cohesion_N", "friction", "bond_strength_N", "bond_shear_strength_N")}
     wall_over["friction"] = wall_friction
     sim = td().Simulation(law=mat.law(**law_over), wall_law=mat.wall_law(**wall_over), gravity=(0.0, 0.0),
                           thickness_m=1.0, dt=None, max_overlap_fraction=0.4,
@@ -129,6 +130,8 @@ def shear_box(mat: MaterialSpec, sigma_Pa: float, *, length_m: float, height_m: 
     sim.background_damping_per_s = 10.0
     cons = servo_to(sim, platen, F, every=every, tol=0.02, n_ok=100, ke_per_disc_J=ke_tol, max_s=5.0)
     sim.background_damping_per_s = 0.0
+    # a bonded material is the bank: cemented where its grains touch once consolidated under sigma_n
+    bonds_made = sim.bond_contacts() if sim.law.bonds else 0
     steps, t_cons = cons["steps"], cons["time_s"]
     H_c = platen.y
     platen.v_max = 0.1
@@ -165,7 +168,8 @@ def shear_box(mat: MaterialSpec, sigma_Pa: float, *, length_m: float, height_m: 
             "speed_m_s": v, "inertial_number": I, "shear_band_m": h_b,
             "n_discs": int(sim.n_discs), "seed": seed, "length_m": L, "height_m": float(H_c),
             "split_y_m": y_s, "travel_m": travel, "dt_s": dt, "steps": int(steps),
-            "consolidation_s": t_cons, "simulated_s": float(sim.time), "wall_s": time.perf_counter() - t_wall}
+            "consolidation_s": t_cons, "bonds_made": int(bonds_made), "bonds_left": int(sim.bond_count()),
+            "simulated_s": float(sim.time), "wall_s": time.perf_counter() - t_wall}
 
 
 def shear_series(mat: MaterialSpec, sigmas_Pa, *, length_m: float, height_m: float, seed: int = 1,
