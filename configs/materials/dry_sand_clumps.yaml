@@ -3,8 +3,7 @@
 # (docs/CALIBRATION.md): repose and bulk density meet their targets, the peak friction angle misses by
 # 0.2 deg (36.2 against 34 +- 2), the residual angle does not (25.6). At --size full the same parameters
 # give repose 28.7, peak 32.5 deg, density 1540 (docs/img/calibration/dry_sand_clumps_full_check.json):
-# calibrate at the size you quote. Calibration tests only: the coupled bed is generated from discs
-# (bed.material refuses clumps), so coupled runs use dry_sand.
+# calibrate at the size you quote. A coupled bed (bed.material) of this material is made of its clumps.
 name: dry_sand_clumps
 description: dry, clean quartz sand (loose to medium dense), elongated grains as two-disc clumps
 contact:

@@ -1,8 +1,8 @@
 # Moist sand of two-disc clumps held by capillary-style bridges: moist_sand's targets, with the
 # particle shape that discs lack (the disc search's peak friction angle stays at 23-31 deg, against
 # 34; docs/CALIBRATION.md) and the pendular water as bridges that pull across a gap after contact
-# (contact.cohesion_range_m; taichi_dem.LinearSpringDashpot). Calibration tests only: the coupled bed
-# is generated from discs (bed.material refuses clumps). Calibrated by python -m coupling.calibrate
+# (contact.cohesion_range_m; taichi_dem.LinearSpringDashpot). A coupled bed (bed.material) of this
+# material is made of its clumps. Calibrated by python -m coupling.calibrate
 # moist_sand_clumps --search --size quick (docs/CALIBRATION.md): over 4 verification beds the peak and
 # residual friction angles, the cohesion intercept and the bulk density meet their targets; the repose
 # (35.3 deg, beds 32.3-39.3) misses its 37.5 +- 2 by 0.2 deg; the stiffness is 80x short.
