@@ -199,6 +199,35 @@ def test_a_coupled_dig_on_a_clump_material(tmp_path, taichi_runtime):
     spread = bc["radius_spread"]
     assert sizes.min() > 1 - spread - 1e-9 and sizes.max() < 1 + spread + 1e-9
     assert 0.6 < s["bed_bulk_density_kg_m3"] / bc["solid_density_kg_m3"] < 0.91
+    # the looser lattice of clumps is filled higher, so the bed settles to about the depth asked for
+    # (the discs' settled / filled ratio times the lattice's area fraction of clumps over discs)
+    x0, floor, x1, surface = np.load(out / "bed_initial.npz")["bed_box_m"]
+    assert surface - floor == pytest.approx(yaml.safe_load(cfg_path.read_text())["bed"]["depth_m"], rel=0.1)
     # the teeth reached the clumps, and the overlaps are contacts' (the members' own overlap is not one)
     assert s["teeth_engaged_time_s"] > 0.0 and s["peak_cutting_resistance_N"] > 0.0
     assert 0.0 < s["max_overlap_ratio"] < 0.3
+
+
+def test_the_calibrated_soil_bench_is_the_bench_on_its_material():
+    # configs/bench_common_earth.yaml: the bench's machine, drive, schedule and bed box, with the
+    # bed's contact law, density, spread and shape from the calibrated common_earth_clumps, scaled
+    # to its size by the material's coarse-graining rule
+    cfg, _ = load_config(CONFIGS / "bench_common_earth.yaml")
+    bench, _ = load_config(CONFIGS / "bench.yaml")
+    assert cfg.bed.material == "common_earth_clumps"
+    for sec in ("schedule", "mechanism", "run", "coupling"):
+        mine, theirs = getattr(cfg, sec).model_dump(), getattr(bench, sec).model_dump()
+        assert {k: v for k, v in mine.items() if k != "name"} == {k: v for k, v in theirs.items() if k != "name"}, sec
+    for k in ("disc_radius_m", "length_m", "depth_m", "behind_teeth_m", "surface_gap_m", "headroom_m"):
+        assert getattr(cfg.bed, k) == getattr(bench.bed, k), k
+    mat = load_material("common_earth_clumps")
+    assert mat.calibrated.repose_deg is not None          # a calibrated soil, not a starting point
+    t = 3.4
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, t, 9.81)
+    s = cfg.bed.disc_radius_m / mat.coarse_graining.reference_radius_m
+    assert spec.k_n_N_m == pytest.approx(t * mat.contact.k_n_N_m)
+    assert spec.bond_strength_N == pytest.approx(t * mat.contact.bond_strength_N * s)
+    assert spec.cohesion_N == pytest.approx(t * mat.contact.cohesion_N * s)
+    assert spec.friction == mat.contact.friction and spec.rolling_friction == mat.contact.rolling_friction
+    assert spec.density_kg_m3 == mat.contact.solid_density_kg_m3
+    assert [list(m) for m in spec.clump_members] == [list(m) for m in mat.shape.members]

@@ -105,9 +105,12 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
     """
     b, d = cfg.bed, cfg.dem
     law = bed_contact(cfg, thickness_m)
-    # wanted settled (median) surface; single discs stand up to ~r_max above the median
-    surface = lowest_y_m - b.surface_gap_m - b.disc_radius_m * (1.0 + b.radius_spread)
-    fill = b.depth_m / SETTLED_OVER_FILLED           # filled depth that settles to depth_m
+    members = law["clump_members"]
+    # wanted settled (median) surface; single particles stand up to ~their extent above the median
+    extent = 1.0 if members is None else _template(members)["extent_m"]    # / size
+    surface = lowest_y_m - b.surface_gap_m - b.disc_radius_m * (1.0 + law["radius_spread"]) * extent
+    # filled depth that settles to depth_m: the lattice of clumps is looser than that of discs
+    fill = b.depth_m / (SETTLED_OVER_FILLED * lattice_fraction_over_discs(members))
     floor = surface - b.depth_m
     if forward_x <= 0:           # digging toward -x (toward the machine): bed extends to -x
         x_max = tip_x_m + b.behind_teeth_m
@@ -172,15 +175,30 @@ def bed_walls(spec: BedSpec) -> list[tuple[tuple[float, float], tuple[float, flo
 
 
 
+def _template(members) -> dict:
+    from taichi_dem import clump_geometry
+
+    return clump_geometry(np.asarray(members, dtype=float))
+
+
+def lattice_fraction_over_discs(members) -> float:
+    """Area fraction of :func:`~coupling.core.bed_generation.lattice` filled with clumps of this
+    template (None: discs) over that filled with discs, at the same sizes. A site of the hexagonal
+    lattice of spacing 2 e holds 2 sqrt(3) e^2 of area; e = size x extent; so the ratio is
+    (template area / pi) / extent^2 (both per size^2; the radius spread scales them alike)."""
+    if members is None:
+        return 1.0
+    g = _template(members)
+    return float(g["area_m2"] / np.pi / g["extent_m"] ** 2)
+
+
 def particle_extent_m(spec: BedSpec) -> float:
     """The largest particle's radius [m] about its centre: r_max = r (1 + spread) for discs, the
     template's extent (``taichi_dem.clump_geometry``) times (1 + spread) for clumps."""
     scale = spec.radius_m * (1.0 + spec.radius_spread)
     if spec.clump_members is None:
         return scale
-    from taichi_dem import clump_geometry
-
-    return scale * clump_geometry(np.asarray(spec.clump_members, dtype=float))["extent_m"]
+    return scale * _template(spec.clump_members)["extent_m"]
 
 
 def estimated_discs(spec: BedSpec) -> float:

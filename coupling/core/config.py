@@ -449,8 +449,9 @@ MATERIAL_KEYS = {"dem": ("k_n_N_m", "restitution", "friction", "k_t_ratio", "rol
 
 
 def check_material(cfg: CouplingConfig) -> None:
-    """ConfigError unless ``bed.material`` (when set) is a valid disc material and the config does
-    not also set a key the material sets (which of the two would count would be a guess)."""
+    """ConfigError unless ``bed.material`` (when set) is a valid material (clumps: an engine with
+    ``add_clumps``) and the config does not also set a key the material sets (which of the two would
+    count would be a guess)."""
     if cfg.bed.material is None:
         return
     from coupling.core.material import load_material
