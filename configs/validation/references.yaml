@@ -499,6 +499,24 @@ calibration.gravel_bulk_density:
   value: 0.03
   unit: "-"
   why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
+calibration.gravel_clumps_repose:
+  source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate gravel_clumps --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/gravel_clumps.yaml, targets.repose_deg: the middle of the range)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.gravel_clumps_friction_angle:
+  source: "issue 15, Must show: the calibrated shear-box peak friction angle within 2 deg of its target, measured by `python -m coupling.calibrate gravel_clumps --search` on its verification beds; the target is the standard geotechnical range of drained friction angles for the material (configs/materials/gravel_clumps.yaml, targets.friction_angle_deg, with its citation)"
+  compare: upper_bound
+  value: 2.0
+  unit: "deg"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target|"
+calibration.gravel_clumps_bulk_density:
+  source: "issue 15, Must show: the calibrated bulk density within 3 % of its target, measured by `python -m coupling.calibrate gravel_clumps --search` on its verification beds; the target is the Caterpillar Performance Handbook's loose-to-bank weights of the material (configs/materials/gravel_clumps.yaml, targets.bulk_density_kg_m3: the middle of the range)"
+  compare: upper_bound
+  value: 0.03
+  unit: "-"
+  why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
 calibration.blasted_overburden_repose:
   source: "issue 15, Must show: the calibrated angle of repose within 2 deg of its target, measured by `python -m coupling.calibrate blasted_overburden --search` on its verification beds; the target is the Caterpillar Performance Handbook's range of angles of repose for the material (configs/materials/blasted_overburden.yaml, targets.repose_deg: the middle of the range)"
   compare: upper_bound

@@ -44,7 +44,7 @@ from coupling.core.config import ConfigError, format_validation_error
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "configs" / "materials"
 # the materials library (configs/materials/NAME.yaml): the names every library check iterates
 LIBRARY = ("dry_sand", "dry_sand_clumps", "moist_sand", "moist_sand_clumps", "common_earth", "common_earth_clumps",
-           "gravel", "blasted_overburden", "blasted_overburden_clumps")
+           "gravel", "gravel_clumps", "blasted_overburden", "blasted_overburden_clumps")
 TARGET_KEYS = ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
                "bulk_density_kg_m3", "bulk_stiffness_Pa")
 
