@@ -31,7 +31,7 @@ targets:
 calibrated: {}
 search:                           # python -m coupling.calibrate blasted_overburden_clumps --search --size quick (docs/CALIBRATION.md)
   # cohesion_N: the constant contact pull, which also acts in the unbonded heap (see common_earth_clumps)
-  parameters: {friction: [0.3, 1.0], rolling_friction: [0.05, 0.4], bond_strength_N: [0.0, 600.0], cohesion_N: [0.0, 100.0]}
+  parameters: {friction: [0.3, 1.0], rolling_friction: [0.05, 0.4], bond_strength_N: [0.0, 1200.0], cohesion_N: [0.0, 100.0]}
   trials: 16
   rounds: 2
   verify_seeds: [1, 2, 3, 4]
