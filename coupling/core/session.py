@@ -40,6 +40,7 @@ class CoupledSession:
         self.outputs = outputs
         self.quiet = quiet
         self.t_start = time.perf_counter() if t_start is None else t_start
+        self.bonds_at_end: int | None = None    # intact contact bonds when the last row was recorded
         self.stop = stop if stop is not None else StopOnSignal()   # (not entered: never set)
         self.world: World | None = None          # set up by execute
         self.rec = Recorder()
@@ -61,6 +62,7 @@ class CoupledSession:
             out.write_inputs(self.cfg, self.cfg_dir, self.mech_raw, w)
             gif = out.open_gif(self.cfg, w.loop.c.t_s if resume_from is not None else None)
             self._rows(row_index, gif, resume_from is not None)
+            self.bonds_at_end = w.sim.bond_count()     # before the probe steps the bed on
             self._probe_dem_alone()
             if gif is not None:     # drawn after the loop, from the frames it saved
                 t0 = time.perf_counter()
@@ -120,6 +122,7 @@ class CoupledSession:
         tm.dem_alone_probe_ms_per_substep = float(st.get("dem_alone_probe_ms_per_substep",
                                                          st.get("dem_ms_per_substep", float("nan"))))
         tm.wall_before_s = float(st["wall_before_s"])
+        w.bonds0 = int(st.get("dem_bonds_made", w.bonds0))   # checkpoints before bonds: the count now
         log.info("resuming at t = %.4f s (row %d)", w.loop.c.t_s, int(st["row_index"]))
         return int(st["row_index"])
 
@@ -240,7 +243,10 @@ class CoupledSession:
         try:
             p = w.loop.mech.pose()
             w.dem.set_pose(Pose(p.x_m, p.y_m, p.angle_rad))
-            w.sim.step(1)
+            # warm both pair-pass launchers (one substep, and the fused run of four or more that a
+            # long step() takes): the loop calls the first only, and the second's JIT compile would
+            # otherwise be timed (the clump bench's probe read 41 ms per substep against 3.6 in the loop)
+            w.sim.step(5)
             t0 = time.perf_counter()
             w.sim.step(n_probe)
             self.timings.dem_alone_probe_ms_per_substep = 1e3 * (time.perf_counter() - t0) / n_probe
@@ -255,6 +261,7 @@ class CoupledSession:
                     seed=self.cfg.run.seed,      # the only random draws are the (cached) bed's
                     jit_compile_s=tm.jit_compile_s,
                     dem_alone_probe_ms_per_substep=tm.dem_alone_probe_ms_per_substep,
+                    dem_bonds_made=int(w.bonds0),   # the bank's bonds when the run began, not at resume
                     wall_before_s=tm.wall_before_s + (time.perf_counter() - self.t_start))
 
     # ---------------------------------------------------------------- the result
@@ -278,7 +285,7 @@ class CoupledSession:
             initial_energies_J=(self.model.energies(self.model.initial_state())
                                 if is_physical(self.model) else None),
             bed_contact=w.spec.contact_summary(), dem_bonds_made=int(w.bonds0),
-            dem_bonds_left=int(sim.bond_count()))
+            dem_bonds_left=int(sim.bond_count() if self.bonds_at_end is None else self.bonds_at_end))
 
     def _front_end_summary(self) -> dict:
         """What the front end was: its formulation and how the bucket's attitude was set."""
