@@ -2,7 +2,8 @@
 # gravel's targets. Clean gravel is cohesionless, so there is no pull and there are no bonds: its
 # 30-50 deg repose and 35-45 deg friction angle must come from shape, friction and rolling
 # resistance alone (round discs topped out near 23 deg, docs/CALIBRATION.md).
-# The contact values below are the search's starting point until it has run (NOT calibrated).
+# The contact values below are the search's starting point (NOT calibrated): its first 6 design trials
+# reposed at 22.7-24.3 deg over the whole box (docs/CALIBRATION.md, "Gravel of triangular clumps").
 name: gravel_clumps
 description: dry gravel, 6-50 mm; angular fragments as three-disc clumps
 contact:
