@@ -129,7 +129,7 @@ def test_the_resolved_config_reruns_and_the_digest_follows_the_file(tmp_path):
     assert physics_digest(cfg) != before       # a changed material file is a changed run
 
 
-def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runtime, monkeypatch):
+def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runtime, run_killed_after):
     # common earth as the library states it, but with the bench's stiffness per metre of depth
     # (5e7 N/m over the 3.4 m bucket): the library's uncalibrated 1e6 N/m lets 0.16 m discs dropped
     # from the lattice sink into the floor
@@ -158,21 +158,10 @@ def test_a_coupled_dig_on_a_material_file_records_its_law(tmp_path, taichi_runti
     assert s["resolved_depth_in_diameters"] == RESOLVED_DEPTH_IN_DIAMETERS
     # killed after its checkpoint and resumed, the run ends with the same bank: the bonds made are
     # the settled bed's (not those intact at the checkpoint) and the same ones are left
-    from coupling.core.loop import CoupledLoop
-
     killed = tmp_path / "killed"
     argv = [str(cfg_path), "--out", str(killed), "--quiet", "--set", f"bed.cache_dir={tmp_path / 'beds'}",
             "--set", "checkpoint.interval_s=0.2"]
-    real_advance = CoupledLoop.advance
-
-    def dying_advance(self, n):
-        if self.c.t_s > 0.3:                     # after the checkpoint at 0.2 s, before the next
-            raise KeyboardInterrupt
-        real_advance(self, n)
-
-    monkeypatch.setattr(CoupledLoop, "advance", dying_advance)
-    assert main(argv) == 130
-    monkeypatch.setattr(CoupledLoop, "advance", real_advance)
+    assert run_killed_after(0.3, argv) == 130          # after the checkpoint at 0.2 s, before the next
     assert main(argv + ["--resume"]) == 0
     r = json.loads((killed / "summary.json").read_text())
     assert (r["dem_bonds_made"], r["dem_bonds_left"]) == (s["dem_bonds_made"], s["dem_bonds_left"])

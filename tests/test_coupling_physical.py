@@ -114,22 +114,13 @@ def test_the_energy_ledger_closes_and_the_bed_receives_the_work_the_dem_counts(d
     assert e["dem_bucket_work_on_bed_J"] == pytest.approx(e["work_on_bed_J"], rel=0.05)
 
 
-def test_a_killed_physical_run_resumes_to_the_same_end(dig_run, tmp_path, monkeypatch):
+def test_a_killed_physical_run_resumes_to_the_same_end(dig_run, tmp_path, run_killed_after):
     """Killed after its checkpoint at 0.5 s (the rope state, drum speeds, command ramp, stall
     counters and schedule all in it), resumed: the same rows as the uninterrupted run."""
     full_out, cache = dig_run
     out = tmp_path / "killed"
-    real_advance = CoupledLoop.advance
-
-    def dying_advance(self, n):
-        if self.c.t_s > 0.7:                       # after the checkpoint at 0.5 s, in the dig phase
-            raise KeyboardInterrupt
-        real_advance(self, n)
-
     argv = [str(SMOKE), "--out", str(out), "--quiet", "--set", f"bed.cache_dir={cache}"]
-    monkeypatch.setattr(CoupledLoop, "advance", dying_advance)
-    assert main(argv) == 130
-    monkeypatch.setattr(CoupledLoop, "advance", real_advance)
+    assert run_killed_after(0.7, argv) == 130     # after the checkpoint at 0.5 s, in the dig phase
     assert not (out / "summary.json").exists()
     assert main(argv + ["--resume"]) == 0
     full, res = read_csv(full_out / "timeseries.csv"), read_csv(out / "timeseries.csv")

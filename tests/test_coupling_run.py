@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import yaml
 
-from coupling.core.loop import CoupledLoop
 from coupling.io.recorder import COUPLING_COLUMNS
 from coupling.run import main
 
@@ -129,18 +128,10 @@ def test_bed_is_cached_and_reused(smoke_run, cache, tmp_path):
     assert key("run.duration_s=0.1", "output.gif=true") == base
 
 
-def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, monkeypatch):
+def test_killed_run_resumes_to_the_same_end(smoke_run, cache, tmp_path, run_killed_after):
     out = tmp_path / "killed"
-    real_advance = CoupledLoop.advance
-
-    def dying_advance(self, n):
-        if self.c.t_s > 0.17:                     # after the checkpoint at 0.1 s, before the next
-            raise KeyboardInterrupt
-        real_advance(self, n)
-
-    monkeypatch.setattr(CoupledLoop, "advance", dying_advance)
-    assert main(_argv(out, cache, "--gif")) == 130       # stopped: no traceback, exit 128 + SIGINT
-    monkeypatch.setattr(CoupledLoop, "advance", real_advance)
+    # after the checkpoint at 0.1 s, before the next; stopped: no traceback, exit 128 + SIGINT
+    assert run_killed_after(0.17, _argv(out, cache, "--gif")) == 130
     # the dead run left a complete CSV (up to its checkpoint) and no summary
     assert not (out / "summary.json").exists()
     header, part = _read_csv(out / "timeseries.csv")
