@@ -153,7 +153,13 @@ def test_a_signal_stops_the_run_at_a_checkpoint_and_it_resumes_to_the_same_end(s
     proc = subprocess.Popen(_cmd(out, cache, "--set", "checkpoint.interval_s=null"), cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for(out / "config.resolved.yaml", proc)        # written once set-up is done
-    time.sleep(1.0)
+    # the loop has begun once its first VTK snapshot (t = 0) is on disk; signalled then, the run is
+    # stopped inside the loop however fast the machine (a fixed 1 s wait let an idle one finish first)
+    t0 = time.monotonic()
+    while not any((out / "vtk").glob("discs_*")):
+        assert proc.poll() is None, f"the run ended (exit {proc.returncode}) before its first VTK snapshot"
+        assert time.monotonic() - t0 < 300.0, "no VTK snapshot appeared"
+        time.sleep(0.005)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == code, err
