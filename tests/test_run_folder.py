@@ -27,12 +27,13 @@ def _cmd(out, cache, *extra):
     return [sys.executable, "-m", "coupling.run", *_argv(out, cache, *extra)]
 
 
-def _wait_for(path: Path, proc, timeout_s=300.0):
+def _wait_for(path: Path, proc, timeout_s=300.0, pattern: str | None = None):
+    """Until ``path`` exists (with ``pattern``: until a file matching it is in the folder ``path``)."""
     t0 = time.monotonic()
-    while not path.exists():
-        assert proc.poll() is None, f"the run ended (exit {proc.returncode}) before {path.name} appeared"
-        assert time.monotonic() - t0 < timeout_s, f"{path} never appeared"
-        time.sleep(0.02)
+    while not (any(path.glob(pattern)) if pattern else path.exists()):
+        assert proc.poll() is None, f"the run ended (exit {proc.returncode}) before {path.name}/{pattern or ''} appeared"
+        assert time.monotonic() - t0 < timeout_s, f"{path}/{pattern or ''} never appeared"
+        time.sleep(0.005)
 
 
 def _listing(folder: Path) -> dict:
@@ -155,11 +156,7 @@ def test_a_signal_stops_the_run_at_a_checkpoint_and_it_resumes_to_the_same_end(s
     _wait_for(out / "config.resolved.yaml", proc)        # written once set-up is done
     # the loop has begun once its first VTK snapshot (t = 0) is on disk; signalled then, the run is
     # stopped inside the loop however fast the machine (a fixed 1 s wait let an idle one finish first)
-    t0 = time.monotonic()
-    while not any((out / "vtk").glob("discs_*")):
-        assert proc.poll() is None, f"the run ended (exit {proc.returncode}) before its first VTK snapshot"
-        assert time.monotonic() - t0 < 300.0, "no VTK snapshot appeared"
-        time.sleep(0.005)
+    _wait_for(out / "vtk", proc, pattern="discs_*")
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == code, err
