@@ -48,6 +48,41 @@ def test_quadratic_surface_is_exact_on_a_quadratic_and_its_gradient_analytic():
     assert not s1.quadratic and s1(v) == pytest.approx(1.0 + 0.6 - 0.7)
 
 
+def test_press_equals_brute_force_leave_one_out_refits():
+    # PRESS from the hat matrix against n refits that each leave one trial out (independent)
+    rng = np.random.default_rng(2)
+    u = rng.random((18, 3))
+    y = 1.0 + u @ np.array([2.0, -1.0, 0.5]) + 0.3 * rng.standard_normal(18)
+    for quad in (False, True):
+        X = S._features(u, quad)
+        _, _, press = S._least_squares(X, y)
+        brute = 0.0
+        for i in range(len(y)):
+            keep = np.arange(len(y)) != i
+            c, *_ = np.linalg.lstsq(X[keep], y[keep], rcond=None)
+            brute += (y[i] - X[i] @ c) ** 2
+        assert press == pytest.approx(brute, rel=1e-9)
+
+
+def test_the_surface_degree_follows_the_leave_one_out_error():
+    rng = np.random.default_rng(5)
+    # the search's case: 16 single-bed trials over 4 parameters, a plane under noise as large as its
+    # slopes; the full quadratic (15 terms) would interpolate the noise
+    u = rng.random((17, 4))
+    plane = lambda v: 30.0 + v @ np.array([3.0, 6.0, -1.0, 9.0])
+    y = plane(u) + 2.5 * rng.standard_normal(len(u))
+    s = S.Surface.fit(u, y)
+    forced = S.Surface.fit(u, y, quadratic=True)
+    assert not s.quadratic and forced.quadratic and s.loo_rms < forced.loo_rms
+    test = rng.random((200, 4))
+    err = lambda surf: np.sqrt(np.mean([(surf(v) - plane(v)) ** 2 for v in test]))
+    assert err(s) < err(forced)              # and it predicts new points better
+    # a real curvature with little noise: the quadratic is chosen
+    u2 = rng.random((30, 2))
+    y2 = 1.0 + 4.0 * (u2[:, 0] - 0.5) ** 2 + 0.01 * rng.standard_normal(30)
+    assert S.Surface.fit(u2, y2).quadratic
+
+
 def test_choose_finds_the_known_solution_and_stops_at_the_bound():
     u = np.array([[i / 4, j / 4] for i in range(5) for j in range(5)])
     ya = 10.0 + 20.0 * u[:, 0]          # target 18 -> u0 = 0.4

@@ -241,3 +241,53 @@ def test_the_calibrated_soil_bench_is_the_bench_on_its_material():
     assert spec.friction == mat.contact.friction and spec.rolling_friction == mat.contact.rolling_friction
     assert spec.density_kg_m3 == mat.contact.solid_density_kg_m3
     assert [list(m) for m in spec.clump_members] == [list(m) for m in mat.shape.members]
+
+
+def test_a_settled_bed_off_its_depth_or_its_materials_density_is_named():
+    # the settled bed against bed.depth_m (5 %) and against the material's bulk-density target
+    # (its own tolerance): the numbers the sixteenth session's bench_common_earth bed settled to
+    from coupling.core.bed_spec import settled_bed_warnings
+
+    cfg, _ = load_config(CONFIGS / "bench_common_earth.yaml")
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, 3.4, 9.81)
+    t = load_material("common_earth_clumps").targets.bulk_density_kg_m3
+    asked = cfg.bed.depth_m
+    assert settled_bed_warnings(cfg, spec, spec.floor_y_m + asked, t.value) == []
+    assert settled_bed_warnings(cfg, spec, spec.floor_y_m + 0.96 * asked, t.value + 0.99 * t.tolerance) == []
+    (w,) = settled_bed_warnings(cfg, spec, spec.floor_y_m + 1.28, t.value)
+    assert w.startswith("bed.depth_m:") and "1.28 m deep" in w and "-15 %" in w
+    (w,) = settled_bed_warnings(cfg, spec, spec.floor_y_m + asked, 1794.0)
+    assert w.startswith("bed.material:") and "1794 kg/m^3" in w and "+5.2 %" in w
+    # a bed without a material is judged on its depth alone
+    bench, _ = load_config(CONFIGS / "bench.yaml")
+    bspec = place_bed(bench, -7.0, 52.0, -1.0, 3.4, 9.81)
+    assert settled_bed_warnings(bench, bspec, bspec.floor_y_m + bench.bed.depth_m, 1.0e4) == []
+    (w,) = settled_bed_warnings(bench, bspec, bspec.floor_y_m + 0.5 * bench.bed.depth_m, 1.0e4)
+    assert w.startswith("bed.depth_m:") and "-50 %" in w
+
+
+def test_a_clump_bed_that_settles_off_its_depth_is_filled_once_more():
+    # bed_generation.clump_refill: the fill height scaled by aimed / settled depth when the clumps
+    # settle more than 5 % off it; never for discs, nor past the domain's top
+    from dataclasses import replace
+
+    from coupling.core.bed_generation import clump_refill
+    from coupling.core.bed_spec import aimed_depth_m
+
+    cfg, _ = load_config(CONFIGS / "bench_common_earth.yaml")
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, 3.4, 9.81)
+    aim = aimed_depth_m(spec)
+    assert aim == pytest.approx(cfg.bed.depth_m)
+    assert clump_refill(spec, spec.floor_y_m + 0.97 * aim) is None
+    again, off = clump_refill(spec, spec.floor_y_m + 0.85 * aim)
+    assert off == pytest.approx(-0.15)
+    assert again.fill_height_m == pytest.approx(spec.fill_height_m / 0.85)
+    assert again.wall_height_m == pytest.approx(again.fill_height_m + 0.5)
+    assert aimed_depth_m(again) * 0.85 == pytest.approx(cfg.bed.depth_m)     # aims to land on depth_m
+    assert again.key() != spec.key() and replace(again, fill_height_m=spec.fill_height_m,
+                                                 wall_height_m=spec.wall_height_m) == spec
+    low = replace(spec, domain_m=(spec.domain_m[0], (spec.domain_m[1][0], spec.floor_y_m + spec.fill_height_m + 0.6)))
+    assert clump_refill(low, spec.floor_y_m + 0.85 * aim) is None             # no room above
+    bench, _ = load_config(CONFIGS / "bench.yaml")
+    discs = place_bed(bench, -7.0, 52.0, -1.0, 3.4, 9.81)
+    assert clump_refill(discs, discs.floor_y_m + 0.5 * aimed_depth_m(discs)) is None

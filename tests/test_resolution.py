@@ -18,7 +18,13 @@ def test_the_ladder_reports_means_changes_and_the_limit(monkeypatch):
         return {"r": radius_m, "seed": seed, "n_discs": int(1e-3 / radius_m ** 2)}
 
     monkeypatch.setattr(cutting, "settled_bed", bed)
-    monkeypatch.setattr(cutting, "blade_cut", lambda b, d, v, travel, zone_m: {"travel": b, "force": None})
+    walls = []
+
+    def cut(b, d, v, travel, zone_m, wall_k_n_N_m=None):
+        walls.append((b["r"], wall_k_n_N_m))
+        return {"travel": b, "force": None}
+
+    monkeypatch.setattr(cutting, "blade_cut", cut)
     monkeypatch.setattr(cutting, "steady_force", lambda b, _f, d: f(b["r"]) + scatter[b["seed"]])
     out = resolution.blade_ladder((0.008, 0.004, 0.002), (0.06,), (5, 6, 7), log=lambda s: None)
     rows = out["depths"]["0.06"]["rows"]
@@ -30,6 +36,19 @@ def test_the_ladder_reports_means_changes_and_the_limit(monkeypatch):
     rich = out["depths"]["0.06"]["richardson"]
     assert rich["order_p"] == pytest.approx(1.0) and rich["extrapolated"] == pytest.approx(100.0)
     assert rows[-1]["departure_from_limit"] == pytest.approx((f(0.002) - 100.0) / 100.0)
+    # the blade's contact law: the material's k_n per contact at every radius (None: its own law),
+    # or a stiffness per unit blade length, k_n r / r_ref, equal to it at the middle radius
+    assert {k for _, k in walls} == {None} and {r["blade_k_n_N_m"] for r in rows} == {cutting.BED_MATERIAL.k_n_N_m}
+    walls.clear()
+    out = resolution.blade_ladder((0.008, 0.004, 0.002), (0.06,), (5, 6, 7), log=lambda s: None,
+                                  blade_law="per_length")
+    k0 = cutting.BED_MATERIAL.k_n_N_m
+    assert out["reference_radius_m"] == 0.004 and out["blade_law"] == "per_length"
+    got = sorted(set(walls))
+    assert [r for r, _ in got] == [0.002, 0.004, 0.008]
+    assert [k for _, k in got] == pytest.approx([0.5 * k0, k0, 2.0 * k0])
+    with pytest.raises(ValueError, match="blade law"):
+        resolution.blade_k_n_N_m("per_area", 0.004, 0.004)
 
 
 def test_the_runs_error_band_is_the_blade_studys_measurement():

@@ -46,7 +46,7 @@ calibrated:                       # the verified means of python -m coupling.cal
 search:                           # python -m coupling.calibrate common_earth_clumps --search --size quick (docs/CALIBRATION.md)
   # cohesion_N: the constant contact pull, which also acts in the unbonded heap. Without it the
   # fourteenth session's 12 design trials reposed at 22-28 deg, short of the 32.5 deg target
-  parameters: {friction: [0.1, 0.6], rolling_friction: [0.05, 0.4], bond_strength_N: [200.0, 3000.0], cohesion_N: [0.0, 60.0]}
+  parameters: {friction: [0.05, 0.3], rolling_friction: [0.1, 0.4], bond_strength_N: [400.0, 1600.0], cohesion_N: [30.0, 100.0]}
   trials: 16
   rounds: 2
-  verify_seeds: [1, 2, 3, 4]
+  verify_seeds: [1, 2, 3, 4, 5, 6, 7, 8]

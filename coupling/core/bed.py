@@ -24,7 +24,7 @@ import numpy as np
 
 from coupling.core.bed_generation import generate, make_simulation
 from coupling.core.bed_spec import (APRON_M, BedSpec, bed_walls, coarse_spec, estimated_discs,  # noqa: F401
-                                    lattice_shape, place_bed, tiled)
+                                    lattice_shape, place_bed, settled_bed_warnings, tiled)
 from coupling.io.files import make_temp_dir, publish_dir
 
 log = logging.getLogger("coupling.core.bed")

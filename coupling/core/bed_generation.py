@@ -12,7 +12,9 @@ Generation (``BED_FORMAT`` 4; ``TILED_FORMAT`` 2):
   with spacing 2 r_max, jittered by ``bed.jitter`` r, radii uniform in r (1 +- spread), settled
   under gravity until the rms disc speed falls below ``bed.settle_rms_speed_m_s`` (after at least
   ``bed.settle_min_s``).  A clump bed (``spec.clump_members``) puts one clump per site, spaced by
-  its extent and turned by a random angle (:func:`add_particles`).
+  its extent and turned by a random angle (:func:`add_particles`); one that settles more than
+  5 % off the depth aimed at is filled once more with the fill scaled by aimed / settled
+  (:func:`clump_refill`; ``CLUMP_FILL_FORMAT`` in clump beds' keys).
   The lattice collapses into a random packing (settled / filled depth ~0.87), which takes a
   physical time (~0.3-0.6 s) whatever r, i.e. a number of steps ~ 1/dt ~ 1/r: the cost grows as
   N^1.5 and a ~1M-disc bed would take hours.  Then :func:`drain`: the bed's slowest elastic mode
@@ -46,7 +48,10 @@ from typing import Callable
 
 import numpy as np
 
-from coupling.core.bed_spec import BedSpec, bed_walls, coarse_spec, lattice_shape, particle_extent_m, tiled
+from dataclasses import replace
+
+from coupling.core.bed_spec import (DEPTH_TOLERANCE, BedSpec, aimed_depth_m, bed_walls, coarse_spec, lattice_shape,
+                                    particle_extent_m, tiled)
 
 log = logging.getLogger("coupling.core.bed")
 
@@ -255,6 +260,28 @@ def drain(sim, spec: BedSpec, walls) -> float:
     return v_rms
 
 
+def clump_refill(spec: BedSpec, surface_y_m: float) -> tuple[BedSpec, float] | None:
+    """A clump bed that settled more than ``DEPTH_TOLERANCE`` off the depth its fill aimed at
+    (:func:`~coupling.core.bed_spec.aimed_depth_m`) is filled once more, from the lattice, with the
+    fill height scaled by aimed / settled: (the spec to fill, settled / aimed - 1), or None.  The
+    fill's aim assumes that clumps settle from their lattice as discs do, and they need not: a
+    low-friction two-disc clump packs denser (the sixteenth session's common earth bed settled
+    15 % short).  Discs are never refilled (their ratio is measured: ``SETTLED_OVER_FILLED``); nor
+    is a bed whose new lattice would reach past the domain's top or its walls."""
+    if spec.clump_members is None:
+        return None
+    aim = aimed_depth_m(spec)
+    off = (surface_y_m - spec.floor_y_m) / aim - 1.0
+    if abs(off) <= DEPTH_TOLERANCE:
+        return None
+    fill = spec.fill_height_m / (1.0 + off)
+    if spec.floor_y_m + fill + 0.5 > spec.domain_m[1][1]:
+        log.warning("bed: the clumps settled %.0f %% off the depth aimed at; a refill %.3g m high would "
+                    "reach past the domain (raise bed.headroom_m)", 100 * off, fill)
+        return None
+    return replace(spec, fill_height_m=float(fill), wall_height_m=float(fill + 0.5)), off
+
+
 def _settle_refined(td, spec: BedSpec, coarse_bed: Callable):
     """Large beds: the coarse bed (``coarse_bed(spec)``: from the cache, or generated and cached
     first), refined 2 x 2, then settled as a whole until the seams have relaxed (module docstring)."""
@@ -275,10 +302,19 @@ def _settle_refined(td, spec: BedSpec, coarse_bed: Callable):
 def generate(td, spec: BedSpec, folder, coarse_bed: Callable) -> dict:
     """Fill (or refine), settle, and write the bed to ``folder``, a new folder inside the cache;
     returns the metadata.  ``coarse_bed(spec) -> Bed``: the cached bed a refined one is made from."""
+    refill_m = None
     if tiled(spec):
         sim, t, v_rms = _settle_refined(td, spec, coarse_bed)
     else:
         sim, t, v_rms = _settle_from_lattice(td, spec)
+        again = clump_refill(spec, surface_height(sim.positions(), sim.radii(), spec.x_min_m, spec.x_max_m))
+        if again is not None:
+            log.info("bed: the clumps settled %.0f %% off the depth aimed at; filling again %.3g m high "
+                     "(was %.3g m)", 100 * again[1], again[0].fill_height_m, spec.fill_height_m)
+            del sim
+            spec, refill_m = again[0], again[0].fill_height_m
+            sim, t2, v_rms = _settle_from_lattice(td, spec)
+            t += t2
     n = sim.n_discs
     ke = sim.kinetic_energy() / n
     walls_N = -sum(float(w.force()[1]) for w in sim.walls)
@@ -289,6 +325,6 @@ def generate(td, spec: BedSpec, folder, coarse_bed: Callable) -> dict:
     sim.save(str(folder / "bed.sim"))
     np.savez(folder / "bed.npz", x_m=pos, radius_m=rad, v_m_s=sim.velocities(),
              omega_rad_s=sim.spins(), mass_kg=m)
-    return dict(n_discs=int(n), surface_y_m=surf, bulk_density_kg_m3=bulk, settle_time_s=t,
+    return dict(n_discs=int(n), surface_y_m=surf, bulk_density_kg_m3=bulk, settle_time_s=t, refill_height_m=refill_m,
                 ke_per_disc_J=float(ke), rms_speed_m_s=v_rms, dt_s=float(sim.dt),
                 walls_over_weight=walls_N / float(m.sum() * spec.gravity_m_s2), tiled=tiled(spec))

@@ -13,6 +13,7 @@ import numpy as np
 
 BED_FORMAT = 4          # bump when the generator changes, so old caches are not reused
 TILED_FORMAT = 2        # the same for the refined (tiled) generator (in the key of tiled beds only)
+CLUMP_FILL_FORMAT = 2   # the same for clump beds (in their keys only): 2 = filled again when off the depth
 TILE_MIN_DISCS: int | None = 150_000   # beds of at least this many discs are refined; None: never
 # Settled depth / filled depth of this generator's lattice (radius spread 0-0.2), measured on
 # generated beds (0.84 at r = 0.08 m and 7 rows, 0.88 at r = 0.03 m and 60 rows); used only to aim the
@@ -87,6 +88,8 @@ class BedSpec:
             if d[k] == default:
                 del d[k]
         d["format"] = BED_FORMAT
+        if self.clump_members is not None:      # clump beds are filled again when they settle off
+            d["clump_fill"] = CLUMP_FILL_FORMAT  # their depth (bed_generation.clump_refill)
         if tiled(self):                  # lattice beds keep the keys they had
             d["tiled_format"] = TILED_FORMAT
         text = json.dumps(d, sort_keys=True)
@@ -110,7 +113,7 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
     extent = 1.0 if members is None else _template(members)["extent_m"]    # / size
     surface = lowest_y_m - b.surface_gap_m - b.disc_radius_m * (1.0 + law["radius_spread"]) * extent
     # filled depth that settles to depth_m: the lattice of clumps is looser than that of discs
-    fill = b.depth_m / (SETTLED_OVER_FILLED * lattice_fraction_over_discs(members))
+    fill = b.depth_m / settled_over_filled(members)
     floor = surface - b.depth_m
     if forward_x <= 0:           # digging toward -x (toward the machine): bed extends to -x
         x_max = tip_x_m + b.behind_teeth_m
@@ -136,6 +139,39 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
                    material=law["material"], cohesion_range_m=law["cohesion_range_m"],
                    bond_strength_N=law["bond_strength_N"], bond_shear_strength_N=law["bond_shear_strength_N"],
                    clump_members=law["clump_members"])
+
+
+DEPTH_TOLERANCE = 0.05  # settled depth within this fraction of bed.depth_m, else a warning [-]
+
+
+def settled_bed_warnings(cfg, spec: BedSpec, surface_y_m: float, bulk_density_kg_m3: float) -> list[str]:
+    """What a user should know about the settled bed before trusting the run's figures, each
+    message naming its key: its depth against ``bed.depth_m`` (the fill only aims at it,
+    :data:`SETTLED_OVER_FILLED`), and for ``bed.material`` its bulk density (the bed's mass over
+    its box up to the median surface, kg/m^3) against the material's bulk-density target.  The
+    calibration measures that density in a box settled by quenching (docs/CALIBRATION.md, "Bulk
+    density"); a bed that packs otherwise carries other masses and another bank volume per tonne."""
+    out = []
+    depth = surface_y_m - spec.floor_y_m
+    asked = cfg.bed.depth_m
+    if asked > 0 and abs(depth / asked - 1.0) > DEPTH_TOLERANCE:
+        out.append(f"bed.depth_m: the bed settled {depth:.3g} m deep against {asked:.3g} m asked "
+                   f"({100 * (depth / asked - 1):+.0f} %); the lattice fill aims at the depth and the run "
+                   "uses the settled surface")
+    if cfg.bed.material is not None:
+        from coupling.core.material import load_material
+
+        mat = load_material(cfg.bed.material)
+        t = mat.targets.bulk_density_kg_m3
+        if t is not None and not t.passes(bulk_density_kg_m3):
+            cal = mat.calibrated.bulk_density_kg_m3
+            out.append(f"bed.material: the settled bed's bulk density {bulk_density_kg_m3:.0f} kg/m^3 is "
+                       f"{100 * (bulk_density_kg_m3 / t.value - 1):+.1f} % from {mat.name}'s target "
+                       f"{t.value:.0f} +- {t.tolerance:.0f} kg/m^3"
+                       + (f" (its calibration box measured {cal:.0f})" if cal is not None else "")
+                       + ": this bed packs otherwise than the calibration's, so its payload mass and bank "
+                       "volumes are at this density")
+    return out
 
 
 def bed_contact(cfg, thickness_m: float) -> dict:
@@ -179,6 +215,18 @@ def _template(members) -> dict:
     from taichi_dem import clump_geometry
 
     return clump_geometry(np.asarray(members, dtype=float))
+
+
+def settled_over_filled(members) -> float:
+    """The settled depth over the filled lattice's height that the fill aims with [-]: the discs'
+    measured ratio times the lattice's area fraction of clumps over discs (a clump bed that settles
+    otherwise is filled again, :func:`coupling.core.bed_generation.clump_refill`)."""
+    return SETTLED_OVER_FILLED * lattice_fraction_over_discs(members)
+
+
+def aimed_depth_m(spec: BedSpec) -> float:
+    """The settled depth [m] that ``spec``'s fill height aims at (``bed.depth_m`` for a coupled bed)."""
+    return spec.fill_height_m * settled_over_filled(spec.clump_members)
 
 
 def lattice_fraction_over_discs(members) -> float:

@@ -115,6 +115,8 @@ def build_world(cfg: CouplingConfig, model, resume_from: Path | None = None) -> 
     t0 = time.perf_counter()
     bed = bedmod.get_bed(td, spec, cfg.bed.cache_dir)
     bed_wall_s = time.perf_counter() - t0
+    for msg in bedmod.settled_bed_warnings(cfg, spec, bed.surface_y_m, bed.bulk_density_kg_m3):
+        log.warning("%s", msg)
     t0 = time.perf_counter()
     if resume_from is None:
         try:

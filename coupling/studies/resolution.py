@@ -27,16 +27,37 @@ from coupling.studies.convergence_stats import richardson
 from coupling.studies.ensemble_stats import t_interval
 
 
-def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log=print) -> dict:
-    """Steady blade force per metre for every (depth, radius, seed); module docstring."""
+BLADE_LAWS = ("per_contact", "per_length")
+
+
+def blade_k_n_N_m(law: str, radius_m: float, reference_radius_m: float) -> float | None:
+    """The blade's disc-wall normal stiffness [N/m for the disc thickness] on a bed of ``radius_m``:
+    ``per_contact``, the bed material's own k_n whatever the radius (None: the material's law; the
+    coarse-graining rule's k_n exponent 0, docs/RESOLUTION.md section 4); ``per_length``, a stiffness
+    per unit of blade length k' = k_n / (2 r_ref) [N/m per m] over the contact's share of the blade,
+    one diameter: k = k' 2 r = k_n r / r_ref (equal to per_contact at ``reference_radius_m``)."""
+    from coupling.studies.validation.cutting import BED_MATERIAL
+
+    if law == "per_contact":
+        return None
+    if law == "per_length":
+        return BED_MATERIAL.k_n_N_m * radius_m / reference_radius_m
+    raise ValueError(f"blade law {law!r}: one of {', '.join(BLADE_LAWS)}")
+
+
+def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log=print,
+                 blade_law: str = "per_contact", reference_radius_m: float | None = None) -> dict:
+    """Steady blade force per metre for every (depth, radius, seed); module docstring.  ``blade_law``
+    and ``reference_radius_m`` (default: the middle radius): :func:`blade_k_n_N_m`."""
     from coupling.studies.validation.cutting import blade_cut, settled_bed, steady_force
     from coupling.studies.validation.runner import Context
 
     L, H = box_m
+    r_ref = float(reference_radius_m if reference_radius_m is not None else sorted(radii_m)[len(radii_m) // 2])
     work = Path(tempfile.mkdtemp(prefix="resolution_"))
     ctx = Context(quick=False, fig_dir=work, work_dir=work, log=log)
     out = {"radii_m": list(radii_m), "depths_m": list(depths_m), "seeds": list(seeds), "box_m": [L, H],
-           "speed_m_s": speed_m_s, "depths": {}}
+           "speed_m_s": speed_m_s, "blade_law": blade_law, "reference_radius_m": r_ref, "depths": {}}
     for d in depths_m:
         rows = []
         for r in radii_m:
@@ -44,13 +65,16 @@ def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log
             for seed in seeds:
                 t0 = time.perf_counter()
                 bed = settled_bed(ctx, radius_m=r, length_m=L, fill_height_m=H, seed=seed)
-                res = blade_cut(bed, d, speed_m_s, 3.6 * d, zone_m=2.0 * d)
+                res = blade_cut(bed, d, speed_m_s, 3.6 * d, zone_m=2.0 * d,
+                                wall_k_n_N_m=blade_k_n_N_m(blade_law, r, r_ref))
                 forces.append(steady_force(res["travel"], res["force"], d))   # N per metre of blade
                 n_discs = bed["n_discs"]
                 log(f"resolution: d = {d} m, r = {r} m, seed {seed}: {forces[-1]:.1f} N/m "
                     f"({n_discs} discs, {time.perf_counter() - t0:.0f} s)")
             stat = t_interval(forces)
+            k_wall = blade_k_n_N_m(blade_law, r, r_ref)
             rows.append({"disc_radius_m": r, "depth_in_diameters": d / (2.0 * r), "n_discs": n_discs,
+                         "blade_k_n_N_m": k_wall if k_wall is not None else _material_k_n(),
                          "forces_N_per_m": forces, **stat})
         for a, b in zip(rows, rows[1:]):          # change to the next finer radius
             a["change_to_finer"] = (a["mean"] - b["mean"]) / b["mean"]
@@ -60,6 +84,12 @@ def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log
                 x["departure_from_limit"] = (x["mean"] - rich["extrapolated"]) / rich["extrapolated"]
         out["depths"][str(d)] = {"rows": rows, "richardson": rich}
     return out
+
+
+def _material_k_n() -> float:
+    from coupling.studies.validation.cutting import BED_MATERIAL
+
+    return BED_MATERIAL.k_n_N_m
 
 
 def plot(result: dict, path: Path) -> Path:
@@ -94,6 +124,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="mean disc radii (m), coarse to fine (default 0.008 0.004 0.002)")
     p.add_argument("--depths", type=float, nargs="+", metavar="D_M", help="blade depths (m) (default 0.03 0.06)")
     p.add_argument("--seeds", type=int, nargs="+", help="bed seeds, one bed each (default 5 6 7)")
+    p.add_argument("--blade-law", choices=BLADE_LAWS, default="per_contact",
+                   help="the blade's disc-wall stiffness: the material's k_n per contact at every radius "
+                        "(default), or a stiffness per unit blade length, k_n r / r_ref")
+    p.add_argument("--reference-radius", type=float, metavar="R_M",
+                   help="--blade-law per_length: the radius at which both laws agree (default: the middle radius)")
     a = p.parse_args(argv)
     if a.quick:
         radii, depths, seeds = (0.008, 0.004), (0.06,), (5, 6)
@@ -102,14 +137,16 @@ def main(argv: list[str] | None = None) -> int:
     radii, depths, seeds = tuple(a.radii or radii), tuple(a.depths or depths), tuple(a.seeds or seeds)
     bad = ([f"--radii: {r} m must be in (0, 0.1]" for r in radii if not 0.0 < r <= 0.1]
            + [f"--depths: {d} m must be in (0, 0.1] (the box is 0.14 m deep)" for d in depths if not 0.0 < d <= 0.1]
-           + ([f"--seeds: need at least 2 beds per radius for an interval, got {len(seeds)}"] if len(seeds) < 2 else []))
+           + ([f"--seeds: need at least 2 beds per radius for an interval, got {len(seeds)}"] if len(seeds) < 2 else [])
+           + ([f"--reference-radius: {a.reference_radius} m must be in (0, 0.1]"]
+              if a.reference_radius is not None and not 0.0 < a.reference_radius <= 0.1 else []))
     if bad:
         print("error: " + "; ".join(bad), file=sys.stderr)
         return 2
     import taichi_dem as td
 
     td.init(arch="cpu", precision="f64")
-    res = blade_ladder(radii, depths, seeds)
+    res = blade_ladder(radii, depths, seeds, blade_law=a.blade_law, reference_radius_m=a.reference_radius)
     a.out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(a.out / "resolution.json", res)
     plot(res, a.out / "resolution.png")

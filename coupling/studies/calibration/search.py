@@ -8,9 +8,10 @@ targets, and say how much each target depends on each parameter.
    (``python -m coupling.calibrate TRIAL.yaml --seed 1``) run as a child process in a Dask task on the
    sweeps' cluster (:func:`coupling.studies.sweep.start_client`), all on one bed seed, so that the
    trials differ by their parameters and not by their beds (common random numbers).
-2. **Fit.** A response surface per target, quadratic in the parameters scaled to [0, 1] (a linear
-   one while there are fewer trials than quadratic terms), by least squares; its residual standard
-   deviation is the fit's error.
+2. **Fit.** A response surface per target over the parameters scaled to [0, 1], by least squares:
+   linear or full quadratic, whichever predicts the trials left out one at a time better (the PRESS
+   statistic; the quadratic needs two spare trials).  Its residual standard deviation and its
+   leave-one-out error are the fit's error.
 3. **Choose.** ``scipy.optimize.minimize`` (L-BFGS-B in the box, started from the best trials and the
    centre) of the misfit sum_k ((y_k(x) - target_k) / tolerance_k)^2 over the fitted targets.  The
    bulk density is not searched: the solid density becomes target / predicted area fraction
@@ -87,6 +88,20 @@ def n_quadratic_terms(p: int) -> int:
     return (p + 1) * (p + 2) // 2
 
 
+def _least_squares(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Least-squares coefficients, residuals and the leave-one-out prediction error sum of squares
+    PRESS = sum_i (e_i / (1 - h_ii))^2 [target units^2], h_ii the hat matrix's diagonal (Allen 1974;
+    Montgomery, Design and Analysis of Experiments, the PRESS statistic): the squared error of
+    predicting each trial from a surface fitted to the others, without refitting.  Infinite when a
+    trial is fitted exactly (h_ii = 1: no spare point to predict it from)."""
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    res = y - X @ coef
+    h = np.einsum("ij,ji->i", X, np.linalg.pinv(X))         # diag(X X^+)
+    if np.any(h > 1.0 - 1e-9):
+        return coef, res, math.inf
+    return coef, res, float(np.sum((res / (1.0 - h)) ** 2))
+
+
 @dataclass(frozen=True)
 class Surface:
     """A least-squares response surface y(u) of one target over the scaled parameters u in [0, 1]^p."""
@@ -95,20 +110,32 @@ class Surface:
     residual_std: float     # sqrt(SSR / (n - terms)) in the target's units; NaN with no spare points
     r2: float
     n: int
+    loo_rms: float = float("nan")   # sqrt(PRESS / n): the leave-one-out prediction error, target units
 
     @classmethod
-    def fit(cls, u: np.ndarray, y: np.ndarray) -> "Surface":
+    def fit(cls, u: np.ndarray, y: np.ndarray, quadratic: bool | None = None) -> "Surface":
+        """The surface of the degree (linear or full quadratic) that predicts left-out trials best,
+        by the PRESS statistic (:func:`_least_squares`); the quadratic is tried only with two spare
+        trials at least.  On trials whose noise is larger than their curvature (a single bed per
+        trial), the quadratic fits the noise and predicts worse: the linear one is then chosen.
+        ``quadratic`` forces the degree."""
         u, y = np.atleast_2d(np.asarray(u, float)), np.asarray(y, float)
         n, p = u.shape
-        quadratic = n >= n_quadratic_terms(p) + 1     # one spare point at least for the error
-        X = _features(u, quadratic)
-        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-        res = y - X @ coef
-        dof = n - X.shape[1]
+        fits = {}
+        for quad in ((False, True) if quadratic is None else (quadratic,)):
+            if quad and quadratic is None and n < n_quadratic_terms(p) + 2:
+                continue
+            X = _features(u, quad)
+            fits[quad] = (X.shape[1],) + _least_squares(X, y)
+        # the lower PRESS wins; a tie (both infinite) keeps the linear surface
+        quad = min(fits, key=lambda q: (fits[q][3], q))
+        terms, coef, res, press = fits[quad]
+        dof = n - terms
         ss_tot = float(np.sum((y - y.mean()) ** 2))
-        return cls(coef=coef, quadratic=quadratic,
+        return cls(coef=coef, quadratic=quad,
                    residual_std=float(np.sqrt(res @ res / dof)) if dof > 0 else float("nan"),
-                   r2=1.0 - float(res @ res) / ss_tot if ss_tot > 0 else float("nan"), n=n)
+                   r2=1.0 - float(res @ res) / ss_tot if ss_tot > 0 else float("nan"), n=n,
+                   loo_rms=float(np.sqrt(press / n)) if math.isfinite(press) else float("nan"))
 
     def __call__(self, u: np.ndarray) -> float:
         return float((_features(np.asarray(u, float), self.quadratic) @ self.coef)[0])
@@ -413,7 +440,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
                            "trials_fitted_per_target": {k: len(v) for k, v in per.items()}, "params": chosen,
                            "solid_density_kg_m3": rho_s, "predicted": pred, "predicted_misfit": f_opt,
                            "surfaces": {k: {"quadratic": v.quadratic, "residual_std": v.residual_std,
-                                            "r2": v.r2, "n": v.n} for k, v in surfaces.items()},
+                                            "loo_rms": v.loo_rms, "r2": v.r2, "n": v.n} for k, v in surfaces.items()},
                            "verified": measured, "pass": passes,
                            "verified_runs": [n for n, _ in got],
                            "sensitivity": sensitivities({k: surfaces[k] for k in keys_needed}, u_opt, bounds,
@@ -466,7 +493,8 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
         "fit": list(fit_keys), "targets": {k: {"value": v, "tolerance": t} for k, (v, t) in targets.items()},
         "design": {"kind": "Latin hypercube (scipy.stats.qmc, random-cd)", "trials": s.trials, "seed": s.seed,
                    "bed_seed": DESIGN_SEED_BED},
-        "surface": "least-squares quadratic in the parameters scaled to [0, 1] (linear with too few trials)",
+        "surface": "least squares in the parameters scaled to [0, 1], linear or full quadratic per target by "
+                   "the lower leave-one-out error (PRESS)",
         "optimiser": "scipy.optimize.minimize L-BFGS-B on sum ((y - target) / tolerance)^2",
         "chosen": {**{k: getattr(final.contact, k) for k in bounds},
                    "solid_density_kg_m3": final.contact.solid_density_kg_m3,

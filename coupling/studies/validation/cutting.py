@@ -85,17 +85,23 @@ def _wall(mat) -> dict:
 
 
 def blade_cut(bed: dict, depth_m: float, speed_m_s: float, travel_m: float, zone_m: float,
-              sample_every: int = 20, track_energy: bool = False):
+              sample_every: int = 20, track_energy: bool = False, wall_k_n_N_m: float | None = None):
     """Push a vertical blade through ``bed`` at depth d.  Returns per sample the travel [m], the
     resistance -F_x on the blade [N] and the surcharge q [Pa]: the weight, per metre of length, of
     the discs heaped above the original surface over ``zone_m`` ahead of the blade (the top of the
-    failure wedge), which the McKyes equation takes as its surcharge term."""
+    failure wedge), which the McKyes equation takes as its surcharge term.  ``wall_k_n_N_m``: the
+    disc-wall normal stiffness of the blade (and of the box's walls) when it is not the material's
+    (N/m for the whole thickness; the bed's own law otherwise)."""
     mat: Material = bed["material"]
     L, ys = bed["length_m"], bed["surface_m"]
     h_up = 0.12 + depth_m
     dom = ((-0.1, -0.1), (L + 0.1, ys + h_up + 0.4))
+    wall = _wall(mat)
+    if wall_k_n_N_m is not None:
+        wall = {"wall_law": (mat.wall_law(k_n=wall_k_n_N_m) if hasattr(mat, "wall_law")
+                             else mat.law(k_n=wall_k_n_N_m))}
     sim = td().Simulation(law=mat.law(), gravity=(0.0, -G), thickness_m=1.0, dt=None, domain=dom,
-                          track_energy=track_energy, **_wall(mat))
+                          track_energy=track_energy, **wall)
     sim.add_segment((0.0, 0.0), (L, 0.0))
     sim.add_segment((L, 0.0), (L, ys + h_up))
     sim.add_segment((0.0, 0.0), (0.0, ys - depth_m))            # holds the bed below the cut
