@@ -9,6 +9,11 @@ design of calibrations run in parallel on Dask, response surfaces, a minimised m
 on independent beds; writes ``DIR/search.json``, ``search.png`` and the calibrated ``DIR/NAME.yaml``
 (default DIR ``runs/calibrate/NAME_search``).
 
+``--verify [--seeds K ...]``: the material as it stands calibrated on each bed seed (default its
+``search.verify_seeds``) in parallel on Dask, every target judged on the mean over the beds; writes
+``DIR/verify.json`` (default DIR ``runs/calibrate/NAME_verify``;
+:mod:`coupling.studies.calibration.verify`).
+
 Exit 0 done, 1 a test failed (``calibration.json`` is still written, with the other tests' numbers
 and the failure under ``errors``) or a search could not fit, 2 bad material file or command line
 (nothing written).  See docs/CALIBRATION.md."""
@@ -32,9 +37,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=None,
                    help="bed seeds of the tests (default: the size's; the first seeds the shear box and density bed)")
     p.add_argument("--search", action="store_true", help="run the calibration search of the file's search section")
-    p.add_argument("--workers", type=int, default=2, help="--search: local Dask workers (default 2)")
-    p.add_argument("--scheduler", default=None, help="--search: address of a running Dask scheduler")
-    p.add_argument("--timeout-s", type=float, default=3600.0, help="--search: the most seconds one trial may take")
+    p.add_argument("--verify", action="store_true",
+                   help="re-verify the material as it stands on each of --seeds (default its search.verify_seeds)")
+    p.add_argument("--workers", type=int, default=2, help="--search, --verify: local Dask workers (default 2)")
+    p.add_argument("--scheduler", default=None, help="--search, --verify: address of a running Dask scheduler")
+    p.add_argument("--timeout-s", type=float, default=3600.0,
+                   help="--search, --verify: the most seconds one calibration may take")
     a = p.parse_args(argv)
     from coupling.core.material import load_material, require_engine_shape
 
@@ -51,11 +59,30 @@ def main(argv: list[str] | None = None) -> int:
         return bad(f"--threads: need >= 1 (got {a.threads})")
     if a.seeds is not None and any(k < 0 for k in a.seeds):
         return bad(f"--seeds: need non-negative integers (got {a.seeds})")
-    if a.search:
+    if a.search and a.verify:
+        return bad("--search and --verify: one at a time")
+    if a.search or a.verify:
         if a.workers < 1:
             return bad(f"--workers: need >= 1 (got {a.workers})")
         if not a.timeout_s > 0:
             return bad(f"--timeout-s: need > 0 (got {a.timeout_s})")
+    if a.verify:
+        seeds = tuple(a.seeds) if a.seeds is not None else tuple(mat.search.verify_seeds)
+        if len(seeds) < 2 or len(set(seeds)) != len(seeds):
+            return bad(f"--seeds: --verify needs 2 or more distinct bed seeds (got {list(seeds)})")
+        from coupling.studies.calibration.verify import run_verify
+
+        out = a.out if a.out is not None else Path("runs") / "calibrate" / f"{mat.name}_verify"
+        try:
+            res = run_verify(mat, out, seeds, size=a.size, workers=a.workers, scheduler=a.scheduler,
+                             timeout_s=a.timeout_s)
+        except RuntimeError as exc:
+            print(f"python -m coupling.calibrate --verify: {exc}", file=sys.stderr)
+            return 1
+        flags = ", ".join(f"{k} {'pass' if v else 'FAIL'}" for k, v in res["pass"].items() if v is not None)
+        print(f"wrote {out / 'verify.json'} ({res['wall_s']:.0f} s, {len(res['seeds'])} beds): {flags}")
+        return 1 if res["seeds_failed"] else 0
+    if a.search:
         if not mat.search.parameters:
             return bad(f"search.parameters: {a.material} names no contact key to search (add a search "
                        "section: docs/CALIBRATION.md, The search)")

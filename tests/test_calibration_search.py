@@ -357,3 +357,61 @@ def test_validation_cases_read_the_search_against_the_library_targets(tmp_path, 
     assert out["calibration.dry_sand_friction_angle"].run["verified_beds"] == 3
     assert isinstance(out["calibration.gravel_repose"], RuntimeError)
     assert "not calibrated yet" in str(out["calibration.gravel_repose"])
+
+
+def test_verify_judges_the_material_as_it_stands_on_every_bed(tmp_path):
+    # --verify: one calibration per seed of the unchanged material, the means judged on its targets
+    from coupling.studies.calibration.verify import run_verify
+
+    mat = synthetic_material(tmp_path)
+    runner = FakeRunner()
+    res = run_verify(mat, tmp_path / "v", (1, 2, 3, 4), runner=runner, log=lambda *_: None)
+    assert runner.names == [f"verify_seed{k}" for k in (1, 2, 3, 4)]
+    mu, mr = mat.contact.friction, mat.contact.rolling_friction
+    beds = [synthetic({"friction": mu, "rolling_friction": mr}, mat.contact.solid_density_kg_m3, k)["repose_deg"]
+            for k in (1, 2, 3, 4)]
+    rep = res["measured"]["repose_deg"]
+    assert rep["values"] == pytest.approx(beds) and rep["mean"] == pytest.approx(np.mean(beds)) and rep["n"] == 4
+    t = mat.targets.repose_deg
+    assert res["pass"]["repose_deg"] == (abs(np.mean(beds) - t.value) <= t.tolerance)
+    assert res["chosen"]["friction"] == mu and res["seeds_failed"] == []
+    assert "--verify --seeds 1 2 3 4" in res["measured_by"]
+    js = json.loads((tmp_path / "v" / "verify.json").read_text())
+    assert js["material_spec"] == mat.model_dump(mode="json") and js["measured"]["repose_deg"]["n"] == 4
+    with pytest.raises(ValueError, match="2 or more distinct"):
+        run_verify(mat, tmp_path / "v2", (3, 3), runner=FakeRunner(), log=lambda *_: None)
+
+
+def test_validation_reads_a_verify_file_first_and_refuses_a_stale_one(tmp_path, monkeypatch):
+    from coupling.studies.calibration.verify import run_verify
+    from coupling.studies.validation import calibration as case
+
+    lib = load_material("dry_sand")
+    d = tmp_path / "docs"
+    d.mkdir()
+    S.run_search(synthetic_material(tmp_path), tmp_path / "out", runner=FakeRunner(), log=lambda *_: None)
+    (d / "dry_sand_search.json").write_text((tmp_path / "out" / "search.json").read_text())
+    res = run_verify(lib, tmp_path / "v", (1, 2, 3, 4, 5), runner=FakeRunner(), log=lambda *_: None)
+    (d / "dry_sand_verify.json").write_text((tmp_path / "v" / "verify.json").read_text())
+    monkeypatch.setattr(case, "SEARCH_DIR", d)
+    out = case.calibrated_materials(None)
+    got = out["calibration.dry_sand_repose"]
+    assert got.run["verified_beds"] == 5 and got.run["source"].endswith("dry_sand_verify.json")
+    assert got.value == pytest.approx(abs(res["measured"]["repose_deg"]["mean"] - lib.targets.repose_deg.value))
+    # the library file's contact law changed since: the verify file no longer measures it
+    js = json.loads((d / "dry_sand_verify.json").read_text())
+    js["material_spec"]["contact"]["friction"] += 0.01
+    (d / "dry_sand_verify.json").write_text(json.dumps(js))
+    out = case.calibrated_materials(None)
+    assert isinstance(out["calibration.dry_sand_repose"], RuntimeError) and "stale" in str(out["calibration.dry_sand_repose"])
+
+
+@pytest.mark.parametrize("argv, msg", [(["--verify", "--seeds", "2", "2"], "2 or more distinct"),
+                                       (["--verify", "--seeds", "4"], "2 or more distinct"),
+                                       (["--verify", "--search"], "one at a time"),
+                                       (["--verify", "--workers", "0"], "--workers")])
+def test_bad_verify_command_lines_exit_2_and_write_nothing(tmp_path, argv, msg, capsys):
+    from coupling.calibrate import main
+
+    assert main(["dry_sand", "--out", str(tmp_path / "v"), *argv]) == 2
+    assert msg in capsys.readouterr().err and not (tmp_path / "v").exists()

@@ -351,7 +351,7 @@ def _fmt(params: dict[str, float]) -> str:
     return ", ".join(f"{k} {v:.4g}" for k, v in params.items())
 
 
-def _stats(values: list[float]) -> dict:
+def bed_stats(values: list[float]) -> dict:
     """The verification beds' values with their mean, standard deviation and 95 % t interval
     (:func:`coupling.studies.ensemble_stats.t_interval`, the ensembles' own statistics)."""
     from coupling.studies.ensemble_stats import t_interval
@@ -428,7 +428,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             vjobs = [(f"{vname}_seed{k}", vmat, (k,)) for k in s.verify_seeds]
             vres = runner.run(vjobs)
             got = [(n, vres[n]) for n, _, _ in vjobs if vres.get(n) is not None]
-            measured = {k: _stats([measured_of(c)[k] for _, c in got]) for k in MEASURED}
+            measured = {k: bed_stats([measured_of(c)[k] for _, c in got]) for k in MEASURED}
             # a target is judged on every verification bed's value: a bed that could not measure it
             # (a jammed heap) fails it, however well the others did
             whole = {k: measured[k]["mean"] is not None and measured[k]["n"] == len(got) for k in MEASURED}
@@ -511,16 +511,16 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
     result["k_n_for_bulk_stiffness_target_N_m"] = (
         final.contact.k_n_N_m * st.value / M if st is not None and M is not None and M > 0 else None)
     result["figure"] = Path(plots.search_figure(result, out / "search.png")).name
-    atomic_write_json(out / "search.json", _clean(result))
+    atomic_write_json(out / "search.json", json_safe(result))
     return result
 
 
-def _clean(o):
+def json_safe(o):
     """JSON-safe: NaN and inf as null, numpy numbers as floats."""
     if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
+        return {k: json_safe(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
+        return [json_safe(v) for v in o]
     if isinstance(o, (float, np.floating)):
         return float(o) if math.isfinite(o) else None
     if isinstance(o, np.integer):

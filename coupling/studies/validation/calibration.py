@@ -3,7 +3,10 @@
 Read from the calibration searches (``python -m coupling.calibrate NAME --search``; their
 ``search.json`` kept as ``docs/img/calibration/NAME_search.json``): the verified means of the chosen
 parameters on independent beds, measured by the calibration command itself, against the material
-file's target (the middle of the cited range).  Measured: |mean - target| in degrees for the two
+file's target (the middle of the cited range).  Where the material has been re-verified as it stands
+(``python -m coupling.calibrate NAME --verify``, kept as ``docs/img/calibration/NAME_verify.json``),
+that file's means are read instead: the same material on more beds with the current engine.  A
+verify file whose contact law, shape or bed no longer match the material file is refused as stale.  Measured: |mean - target| in degrees for the two
 angles and relative to the target for the bulk density; the reference is issue 15's tolerance
 (2 deg, 2 deg, 3 %).  The 95 % t interval over the verification beds is shown beside each.  A
 material without a search file has not been calibrated yet, and its cases say so.
@@ -35,6 +38,16 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
     out = {}
     for m in MATERIALS:
         path = SEARCH_DIR / f"{m}_search.json"
+        vpath = SEARCH_DIR / f"{m}_verify.json"
+        if vpath.is_file():
+            ver = json.loads(vpath.read_text())
+            spec = load_material(m).model_dump(mode="json")
+            stale = [k for k in VERIFIED_SECTIONS if ver["material_spec"].get(k) != spec.get(k)]
+            for s, key, kind, _ in QUANTITIES:
+                out[case_id(m, s)] = (RuntimeError(f"{vpath.name}: stale, the material's {', '.join(stale)} changed "
+                                                   f"since it was verified (rerun --verify)") if stale
+                                      else _judged(m, vpath, ver, key, kind, origin="re-verified as shipped"))
+            continue
         if not path.is_file():
             for s, *_ in QUANTITIES:
                 out[case_id(m, s)] = RuntimeError(
@@ -42,30 +55,38 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
                     f"--search` and keep its search.json there)")
             continue
         res = json.loads(path.read_text())
-        targets = load_material(m).targets          # the library file, the targets' one home
         for s, key, kind, _ in QUANTITIES:
-            v = res["measured"].get(key, {})
-            t = getattr(targets, key)
-            target = None if t is None else t.value
-            if v.get("mean") is None or target is None:
-                out[case_id(m, s)] = RuntimeError(f"{path.name}: {key} was not measured on the verification beds")
-                continue
-            beds = len(v.get("values") or [])
-            if v["n"] < beds:          # as the search judges it: a bed that could not measure fails it
-                out[case_id(m, s)] = RuntimeError(
-                    f"{path.name}: {key} was measured on {v['n']} of {beds} verification beds only (the "
-                    f"others could not: a jammed heap, see its status); mean of those {v['mean']:.4g}")
-                continue
-            diff = v["mean"] - target
-            value = abs(diff) if kind == "deg" else abs(diff) / target
-            ci = v.get("ci95")
-            run = {"source": repo_relative(path), "size": res["size"], "chosen": res["chosen"],
-                   "verified_beds": v["n"], "mean": v["mean"], "ci95": ci, "values": v.get("values"),
-                   "target": target, "chosen_round": res["chosen_round"], "rounds": len(res["rounds"])}
-            ci_txt = f" [{ci[0]:.4g}, {ci[1]:.4g}] (95 % t)" if ci else ""
-            out[case_id(m, s)] = Measured(value, run, note=(
-                f"verified mean {v['mean']:.4g}{ci_txt} over {v['n']} beds against the target {target:.4g} "
-                f"(middle of the cited range); chosen by the search at size {res['size']}: "
-                + ", ".join(f"{k} {x:.4g}" for k, x in res["chosen"].items())))
+            out[case_id(m, s)] = _judged(m, path, res, key, kind, origin="chosen by the search")
     return out
+
+
+VERIFIED_SECTIONS = ("contact", "shape", "bed", "coarse_graining")   # what a verify file must still match
+
+
+def _judged(m: str, path, res: dict, key: str, kind: str, origin: str):
+    """One target of material ``m`` judged on the means of ``res`` (a search.json or verify.json)."""
+    from coupling.core.material import load_material
+
+    v = res["measured"].get(key, {})
+    t = getattr(load_material(m).targets, key)        # the library file, the targets' one home
+    target = None if t is None else t.value
+    if v.get("mean") is None or target is None:
+        return RuntimeError(f"{path.name}: {key} was not measured on the verification beds")
+    beds = len(v.get("values") or [])
+    if v["n"] < beds:          # as the search judges it: a bed that could not measure fails it
+        return RuntimeError(
+            f"{path.name}: {key} was measured on {v['n']} of {beds} verification beds only (the "
+            f"others could not: a jammed heap, see its status); mean of those {v['mean']:.4g}")
+    diff = v["mean"] - target
+    value = abs(diff) if kind == "deg" else abs(diff) / target
+    ci = v.get("ci95")
+    run = {"source": repo_relative(path), "size": res["size"], "chosen": res["chosen"],
+           "verified_beds": v["n"], "mean": v["mean"], "ci95": ci, "values": v.get("values"), "target": target}
+    if "rounds" in res:
+        run.update(chosen_round=res["chosen_round"], rounds=len(res["rounds"]))
+    ci_txt = f" [{ci[0]:.4g}, {ci[1]:.4g}] (95 % t)" if ci else ""
+    return Measured(value, run, note=(
+        f"verified mean {v['mean']:.4g}{ci_txt} over {v['n']} beds against the target {target:.4g} "
+        f"(middle of the cited range); {origin} at size {res['size']}: "
+        + ", ".join(f"{k} {x:.4g}" for k, x in res["chosen"].items())))
 
