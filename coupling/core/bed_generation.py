@@ -44,11 +44,10 @@ weight).
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
-
-from dataclasses import replace
 
 from coupling.core.bed_spec import (DEPTH_TOLERANCE, BedSpec, aimed_depth_m, bed_walls, coarse_spec, lattice_shape,
                                     particle_extent_m, tiled)
