@@ -223,14 +223,25 @@ def test_library_materials_load_with_cited_targets(name):
     if not rec.is_file():
         assert all(v is None for v in cal.values())     # nothing faked: uncalibrated until a search ran
     else:
-        # calibrated values come from the search's record: its verified means, at its chosen parameters
+        # calibrated values come from the record: the search's verified means at its chosen parameters,
+        # or, where the material was re-verified as it stands (--verify), that file's means
         res = json.loads(rec.read_text())
+        ver = rec.with_name(f"{name}_verify.json")
+        if ver.is_file():
+            v = json.loads(ver.read_text())
+            for sec in ("contact", "shape", "bed", "coarse_graining"):
+                assert v["material_spec"][sec] == m.model_dump(mode="json")[sec], sec    # of this very material
+            for k, x in v["chosen"].items():
+                assert getattr(m.contact, k) == x, k
+            assert "--verify" in cal["measured_by"]
+            res = v
+        else:
+            assert "--search" in cal["measured_by"]
         for k in ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
                   "bulk_density_kg_m3", "bulk_stiffness_Pa"):
             assert cal[k] == pytest.approx(res["measured"][k]["mean"], rel=1e-5), k
-        for k, v in res["chosen"].items():
-            assert getattr(m.contact, k) == v, k          # exactly the parameters the beds verified
-        assert "--search" in cal["measured_by"]
+        for k, x in json.loads(rec.read_text())["chosen"].items():
+            assert getattr(m.contact, k) == x, k          # exactly the parameters the search chose
     assert load_material(ROOT / "configs" / "materials" / f"{name}.yaml") == m
     assert m.targets.cohesion_Pa.value > 0 or m.contact.cohesion_N == 0 or name == "dry_sand"
 

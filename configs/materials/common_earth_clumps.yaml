@@ -4,24 +4,25 @@
 # in the beds that stand for the bank (bench bed, shear box, compression) once they have settled,
 # and the poured heap is the unbonded spoil (docs/CALIBRATION.md, "Bonded common earth").  A constant
 # contact pull (cohesion_N) acts in every bed, the heap's included.  Calibrated at the bench's contact
-# stiffness (k_n below, sixteenth session) by python -m coupling.calibrate common_earth_clumps --search
-# --size quick: over 4 verification beds the peak friction angle (31.2 deg), the cohesion intercept
-# (6.2 kPa) and the bulk density (1666 kg/m^3) meet their targets; the repose (27.3 deg, inside the
-# cited 20-45 deg) is 3.2 deg short of its 2-deg band and the residual angle (21.9 deg) 1.1 deg short;
-# the stiffness is 88x short (docs/CALIBRATION.md, "Common earth at the bench's stiffness").
+# stiffness (k_n below) by python -m coupling.calibrate common_earth_clumps --search --size quick
+# (seventeenth session: 16 design trials, linear surfaces by leave-one-out, 2 rounds of 8 beds): over
+# 8 verification beds the repose (31.6 deg), the cohesion intercept (7.2 kPa) and the bulk density
+# (1712 kg/m^3) meet their targets; the peak friction angle (25.1 deg) is 2.9 deg short of its 2-deg
+# band and the residual angle (22.4 deg) 0.6 deg short; rolling friction ends on its 0.4 bound; the
+# stiffness is 100x short (docs/CALIBRATION.md, "Common earth at the bench's stiffness").
 name: common_earth_clumps
 description: common earth, dry to moist, silty and clayey; elongated grains as two-disc clumps, bonded bank
 contact:
-  solid_density_kg_m3: 2116.7132676587185  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
+  solid_density_kg_m3: 2244.1371958756913  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 1.6e7                  # per metre of disc thickness; 4x dry_sand_clumps' so that the bench's bucket (5.4e7 N/m
                                   # over its 3.4 m width, as configs/bench.yaml's 5e7) keeps its overlaps under 25 % of r
   k_t_ratio: 0.2857
   restitution: 0.2
-  friction: 0.11118647328052719  # calibrated (search.json)
+  friction: 0.09792004838641534  # calibrated (search.json)
   wall_friction: 0.5
-  rolling_friction: 0.1275678000682826  # calibrated (search.json)
-  cohesion_N: 44.37249170741831  # calibrated (search.json): the constant contact pull (N per m of depth) at the 10 mm radius; it acts in the heap too
-  bond_strength_N: 739.3510420773567  # calibrated (search.json): tensile (and shear) strength of a contact bond (N per m of depth) at the 10 mm radius
+  rolling_friction: 0.4  # calibrated (search.json)
+  cohesion_N: 63.335672774594194  # calibrated (search.json): the constant contact pull (N per m of depth) at the 10 mm radius; it acts in the heap too
+  bond_strength_N: 728.0774532168322  # calibrated (search.json): tensile (and shear) strength of a contact bond (N per m of depth) at the 10 mm radius
 bed:
   radius_m: 0.01
   radius_spread: 0.2
@@ -36,13 +37,13 @@ targets:
   bulk_density_kg_m3: {value: 1705.0, tolerance: 51.1, range: [1510, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: earth, dry packed, loose 1510 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 4.4e7, tolerance: 2.4e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): medium clay E_s 15-50 MPa"}
 calibrated:                       # the verified means of python -m coupling.calibrate common_earth_clumps --search --size quick (search.json)
-  repose_deg: 27.312197998980743   # mean of 4 beds
-  friction_angle_deg: 31.188455302246783   # mean of 4 beds
-  residual_friction_angle_deg: 21.857175932148202   # mean of 4 beds
-  cohesion_Pa: 6152.21415450078   # mean of 4 beds
-  bulk_density_kg_m3: 1665.6714366009721   # mean of 4 beds
-  bulk_stiffness_Pa: 502652.31276689627   # mean of 4 beds
-  measured_by: "python -m coupling.calibrate common_earth_clumps --search --size quick, round 1 of 2: means over its verification beds (docs/img/calibration/common_earth_clumps_search.json)"
+  repose_deg: 31.63490362171228   # mean of 8 beds
+  friction_angle_deg: 25.08035387853134   # mean of 8 beds
+  residual_friction_angle_deg: 22.438934105250716   # mean of 8 beds
+  cohesion_Pa: 7195.851552200024   # mean of 8 beds
+  bulk_density_kg_m3: 1712.078565216329   # mean of 8 beds
+  bulk_stiffness_Pa: 421190.4647880058   # mean of 8 beds
+  measured_by: "python -m coupling.calibrate common_earth_clumps --search --size quick, round 2 of 2: means over its 8 verification beds (docs/img/calibration/common_earth_clumps_search.json)"
 search:                           # python -m coupling.calibrate common_earth_clumps --search --size quick (docs/CALIBRATION.md)
   # cohesion_N: the constant contact pull, which also acts in the unbonded heap. Without it the
   # fourteenth session's 12 design trials reposed at 22-28 deg, short of the 32.5 deg target

@@ -1,7 +1,10 @@
 # Dry sand of two-disc clumps (elongated grains, aspect 1.53): dry_sand's targets, with the particle shape
 # that discs lack. Calibrated by python -m coupling.calibrate dry_sand_clumps --search --size quick
-# (docs/CALIBRATION.md): repose and bulk density meet their targets, the peak friction angle misses by
-# 0.2 deg (36.2 against 34 +- 2), the residual angle does not (25.6). At --size full the same parameters
+# (docs/CALIBRATION.md): on its 4 verification beds repose and bulk density met their targets and the
+# peak friction angle missed by 0.2 deg (36.2 against 34 +- 2). Re-verified as it stands with the
+# current engine on 6 beds (--verify, seventeenth session): density and residual angle pass, repose
+# 27.2 deg misses by 0.2, peak angle 41.8 [37.4, 46.2] deg by 5.8 (the shear box's servo changed
+# after this calibration; docs/CALIBRATION.md, "Re-verifying"). At --size full the same parameters
 # give repose 28.7, peak 32.5 deg, density 1540 (docs/img/calibration/dry_sand_clumps_full_check.json):
 # calibrate at the size you quote. A coupled bed (bed.material) of this material is made of its clumps.
 name: dry_sand_clumps
@@ -28,14 +31,14 @@ targets:
   cohesion_Pa: {value: 0.0, tolerance: 1000.0, source: "dry clean sand is cohesionless (c' = 0; e.g. Das 2010)"}
   bulk_density_kg_m3: {value: 1510.0, tolerance: 45.3, range: [1420, 1600], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated:                       # the verified means of python -m coupling.calibrate dry_sand_clumps --search (search.json)
-  repose_deg: 26.0893         # mean of 4 beds
-  friction_angle_deg: 36.2261 # mean of 4 beds
-  residual_friction_angle_deg: 25.562 # mean of 4 beds
-  cohesion_Pa: 1669.74        # mean of 4 beds
-  bulk_density_kg_m3: 1502.27 # mean of 4 beds
-  bulk_stiffness_Pa: 529949   # mean of 4 beds
-  measured_by: "python -m coupling.calibrate dry_sand_clumps --search --size quick, round 1 of 2: means over its verification beds (docs/img/calibration/dry_sand_clumps_search.json)"
+calibrated:                       # the means of python -m coupling.calibrate dry_sand_clumps --verify (verify.json): the material as it stands, current engine
+  repose_deg: 27.241859030346365   # mean of 6 beds
+  friction_angle_deg: 41.79130765889968   # mean of 6 beds
+  residual_friction_angle_deg: 33.189633854721144   # mean of 6 beds
+  cohesion_Pa: 229.09508099481081   # mean of 6 beds
+  bulk_density_kg_m3: 1504.058700980367   # mean of 6 beds
+  bulk_stiffness_Pa: 438264.7680959333   # mean of 6 beds
+  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json)"
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
   compression_stresses_Pa: [2000.0, 20000.0]

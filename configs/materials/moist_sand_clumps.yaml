@@ -3,9 +3,10 @@
 # 34; docs/CALIBRATION.md) and the pendular water as bridges that pull across a gap after contact
 # (contact.cohesion_range_m; taichi_dem.LinearSpringDashpot). A coupled bed (bed.material) of this
 # material is made of its clumps. Calibrated by python -m coupling.calibrate
-# moist_sand_clumps --search --size quick (docs/CALIBRATION.md): over 4 verification beds the peak and
-# residual friction angles, the cohesion intercept and the bulk density meet their targets; the repose
-# (35.3 deg, beds 32.3-39.3) misses its 37.5 +- 2 by 0.2 deg; the stiffness is 80x short.
+# moist_sand_clumps --search --size quick (docs/CALIBRATION.md) on 4 verification beds; re-verified as
+# it stands with the current engine on 6 beds (--verify, seventeenth session): the repose (36.7 deg),
+# the residual angle, the cohesion intercept and the bulk density meet their targets; the peak
+# friction angle (37.2 deg, beds 33.4-46.2) misses its 34 +- 2 by 1.2 deg; the stiffness is 80x short.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:
@@ -34,14 +35,14 @@ targets:
   cohesion_Pa: {value: 2500.0, tolerance: 2500.0, source: "apparent (capillary) cohesion of moist sand, 0-5 kPa (Lu and Likos, Unsaturated Soil Mechanics, 2004)"}
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated:                       # the verified means of python -m coupling.calibrate moist_sand_clumps --search --size quick (search.json)
-  repose_deg: 35.2778   # mean of 4 beds
-  friction_angle_deg: 35.1347   # mean of 4 beds
-  residual_friction_angle_deg: 31.462   # mean of 4 beds
-  cohesion_Pa: 1874.45   # mean of 4 beds
-  bulk_density_kg_m3: 1799.66   # mean of 4 beds
-  bulk_stiffness_Pa: 302947   # mean of 4 beds
-  measured_by: "python -m coupling.calibrate moist_sand_clumps --search --size quick, round 1 of 2: means over its verification beds (docs/img/calibration/moist_sand_clumps_search.json)"
+calibrated:                       # the means of python -m coupling.calibrate moist_sand_clumps --verify (verify.json): the material as it stands, current engine
+  repose_deg: 36.68550509357945   # mean of 6 beds
+  friction_angle_deg: 37.23283236976416   # mean of 6 beds
+  residual_friction_angle_deg: 34.70722736784051   # mean of 6 beds
+  cohesion_Pa: 1325.8929737652863   # mean of 6 beds
+  bulk_density_kg_m3: 1800.1362941866616   # mean of 6 beds
+  bulk_stiffness_Pa: 307095.468142459   # mean of 6 beds
+  measured_by: "python -m coupling.calibrate moist_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/moist_sand_clumps_verify.json; chosen by its search: moist_sand_clumps_search.json)"
 search:                           # python -m coupling.calibrate moist_sand_clumps --search --size quick (docs/CALIBRATION.md)
   parameters: {friction: [0.3, 1.0], rolling_friction: [0.0, 0.3], cohesion_N: [0.0, 40.0]}
   trials: 12
