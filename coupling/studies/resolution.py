@@ -49,7 +49,7 @@ def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log
                  blade_law: str = "per_contact", reference_radius_m: float | None = None) -> dict:
     """Steady blade force per metre for every (depth, radius, seed); module docstring.  ``blade_law``
     and ``reference_radius_m`` (default: the middle radius): :func:`blade_k_n_N_m`."""
-    from coupling.studies.validation.cutting import blade_cut, settled_bed, steady_force
+    from coupling.studies.validation.cutting import BED_MATERIAL, blade_cut, settled_bed, steady_force
     from coupling.studies.validation.runner import Context
 
     L, H = box_m
@@ -62,19 +62,18 @@ def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log
         rows = []
         for r in radii_m:
             forces, n_discs = [], None
+            k_wall = blade_k_n_N_m(blade_law, r, r_ref)
             for seed in seeds:
                 t0 = time.perf_counter()
                 bed = settled_bed(ctx, radius_m=r, length_m=L, fill_height_m=H, seed=seed)
-                res = blade_cut(bed, d, speed_m_s, 3.6 * d, zone_m=2.0 * d,
-                                wall_k_n_N_m=blade_k_n_N_m(blade_law, r, r_ref))
+                res = blade_cut(bed, d, speed_m_s, 3.6 * d, zone_m=2.0 * d, wall_k_n_N_m=k_wall)
                 forces.append(steady_force(res["travel"], res["force"], d))   # N per metre of blade
                 n_discs = bed["n_discs"]
                 log(f"resolution: d = {d} m, r = {r} m, seed {seed}: {forces[-1]:.1f} N/m "
                     f"({n_discs} discs, {time.perf_counter() - t0:.0f} s)")
             stat = t_interval(forces)
-            k_wall = blade_k_n_N_m(blade_law, r, r_ref)
             rows.append({"disc_radius_m": r, "depth_in_diameters": d / (2.0 * r), "n_discs": n_discs,
-                         "blade_k_n_N_m": k_wall if k_wall is not None else _material_k_n(),
+                         "blade_k_n_N_m": k_wall if k_wall is not None else BED_MATERIAL.k_n_N_m,
                          "forces_N_per_m": forces, **stat})
         for a, b in zip(rows, rows[1:]):          # change to the next finer radius
             a["change_to_finer"] = (a["mean"] - b["mean"]) / b["mean"]
@@ -84,12 +83,6 @@ def blade_ladder(radii_m, depths_m, seeds, box_m=(0.7, 0.14), speed_m_s=0.2, log
                 x["departure_from_limit"] = (x["mean"] - rich["extrapolated"]) / rich["extrapolated"]
         out["depths"][str(d)] = {"rows": rows, "richardson": rich}
     return out
-
-
-def _material_k_n() -> float:
-    from coupling.studies.validation.cutting import BED_MATERIAL
-
-    return BED_MATERIAL.k_n_N_m
 
 
 def plot(result: dict, path: Path) -> Path:

@@ -359,6 +359,19 @@ def bed_stats(values: list[float]) -> dict:
     return {**t_interval(values), "values": [float(x) for x in values]}
 
 
+def judge(mat: MaterialSpec, measured: dict, n_beds: int) -> tuple[dict[str, bool], dict[str, bool | None]]:
+    """(whole, passes) of verified means ``measured`` (:func:`bed_stats` per key) over ``n_beds``
+    beds: ``whole[k]``, every bed measured k; ``passes[k]``, the target of k met by the mean (None:
+    no target).  A target is judged on every bed's value: a bed that could not measure it (a jammed
+    heap) fails it, however well the others did."""
+    whole = {k: measured[k]["mean"] is not None and measured[k]["n"] == n_beds for k in measured}
+    passes = {}
+    for k in TARGET_KEYS:
+        t = getattr(mat.targets, k)
+        passes[k] = None if t is None else bool(whole[k] and t.passes(measured[k]["mean"]))
+    return whole, passes
+
+
 def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: int = 2,
                scheduler: str | None = None, timeout_s: float = 3600.0, log=print,
                runner: Runner | None = None) -> dict:
@@ -429,13 +442,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             vres = runner.run(vjobs)
             got = [(n, vres[n]) for n, _, _ in vjobs if vres.get(n) is not None]
             measured = {k: bed_stats([measured_of(c)[k] for _, c in got]) for k in MEASURED}
-            # a target is judged on every verification bed's value: a bed that could not measure it
-            # (a jammed heap) fails it, however well the others did
-            whole = {k: measured[k]["mean"] is not None and measured[k]["n"] == len(got) for k in MEASURED}
-            passes = {}
-            for k in TARGET_KEYS:
-                t = getattr(mat.targets, k)
-                passes[k] = None if t is None else bool(whole[k] and t.passes(measured[k]["mean"]))
+            whole, passes = judge(mat, measured, len(got))
             rounds.append({"round": rnd, "trials_fitted": len(usable),
                            "trials_fitted_per_target": {k: len(v) for k, v in per.items()}, "params": chosen,
                            "solid_density_kg_m3": rho_s, "predicted": pred, "predicted_misfit": f_opt,

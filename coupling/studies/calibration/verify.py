@@ -19,9 +19,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from coupling.core.material import TARGET_KEYS, MaterialSpec
+from coupling.core.material import MaterialSpec
 from coupling.io.files import atomic_write_json
-from coupling.studies.calibration.search import MEASURED, Runner, bed_stats, json_safe, measured_of
+from coupling.studies.calibration.search import MEASURED, Runner, bed_stats, json_safe, judge, measured_of
 
 
 def run_verify(mat: MaterialSpec, out: Path, seeds: tuple[int, ...], *, size: str = "quick", workers: int = 2,
@@ -44,12 +44,7 @@ def run_verify(mat: MaterialSpec, out: Path, seeds: tuple[int, ...], *, size: st
     if not got:
         raise RuntimeError(f"no verification bed finished: see the logs in {out / 'trials'}")
     measured = {k: bed_stats([measured_of(c)[k] for _, c in got]) for k in MEASURED}
-    passes = {}
-    for k in TARGET_KEYS:
-        t = getattr(mat.targets, k)
-        # as the search judges it: a bed that could not measure a target fails it
-        whole = measured[k]["mean"] is not None and measured[k]["n"] == len(got)
-        passes[k] = None if t is None else bool(whole and t.passes(measured[k]["mean"]))
+    _, passes = judge(mat, measured, len(got))          # as the search's verification judges it
     searched = tuple(mat.search.parameters) or ("friction", "rolling_friction")
     result = {
         "material": mat.name, "size": size, "seeds": [k for k, _ in got],

@@ -6,7 +6,8 @@ parameters on independent beds, measured by the calibration command itself, agai
 file's target (the middle of the cited range).  Where the material has been re-verified as it stands
 (``python -m coupling.calibrate NAME --verify``, kept as ``docs/img/calibration/NAME_verify.json``),
 that file's means are read instead: the same material on more beds with the current engine.  A
-verify file whose contact law, shape or bed no longer match the material file is refused as stale.  Measured: |mean - target| in degrees for the two
+verify file whose contact law, shape or bed no longer match the material file is refused as stale.
+Measured: |mean - target| in degrees for the two
 angles and relative to the target for the bulk density; the reference is issue 15's tolerance
 (2 deg, 2 deg, 3 %).  The 95 % t interval over the verification beds is shown beside each.  A
 material without a search file has not been calibrated yet, and its cases say so.
