@@ -42,12 +42,13 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
         vpath = SEARCH_DIR / f"{m}_verify.json"
         if vpath.is_file():
             ver = json.loads(vpath.read_text())
-            spec = load_material(m).model_dump(mode="json")
+            mat = load_material(m)
+            spec = mat.model_dump(mode="json")
             stale = [k for k in VERIFIED_SECTIONS if ver["material_spec"].get(k) != spec.get(k)]
             for s, key, kind, _ in QUANTITIES:
                 out[case_id(m, s)] = (RuntimeError(f"{vpath.name}: stale, the material's {', '.join(stale)} changed "
                                                    f"since it was verified (rerun --verify)") if stale
-                                      else _judged(m, vpath, ver, key, kind, origin="re-verified as shipped"))
+                                      else _judged(mat.targets, vpath, ver, key, kind, origin="re-verified as shipped"))
             continue
         if not path.is_file():
             for s, *_ in QUANTITIES:
@@ -56,20 +57,20 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
                     f"--search` and keep its search.json there)")
             continue
         res = json.loads(path.read_text())
+        targets = load_material(m).targets          # the library file, the targets' one home
         for s, key, kind, _ in QUANTITIES:
-            out[case_id(m, s)] = _judged(m, path, res, key, kind, origin="chosen by the search")
+            out[case_id(m, s)] = _judged(targets, path, res, key, kind, origin="chosen by the search")
     return out
 
 
 VERIFIED_SECTIONS = ("contact", "shape", "bed", "coarse_graining")   # what a verify file must still match
 
 
-def _judged(m: str, path, res: dict, key: str, kind: str, origin: str):
-    """One target of material ``m`` judged on the means of ``res`` (a search.json or verify.json)."""
-    from coupling.core.material import load_material
-
+def _judged(targets, path, res: dict, key: str, kind: str, origin: str):
+    """One target of a material (its ``targets`` section) judged on the means of ``res`` (a
+    search.json or verify.json)."""
     v = res["measured"].get(key, {})
-    t = getattr(load_material(m).targets, key)        # the library file, the targets' one home
+    t = getattr(targets, key)
     target = None if t is None else t.value
     if v.get("mean") is None or target is None:
         return RuntimeError(f"{path.name}: {key} was not measured on the verification beds")
