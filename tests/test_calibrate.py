@@ -240,8 +240,16 @@ def test_library_materials_load_with_cited_targets(name):
         for k in ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
                   "bulk_density_kg_m3", "bulk_stiffness_Pa"):
             assert cal[k] == pytest.approx(res["measured"][k]["mean"], rel=1e-5), k
-        for k, x in json.loads(rec.read_text())["chosen"].items():
-            assert getattr(m.contact, k) == x, k          # exactly the parameters the search chose
+        chosen = json.loads(rec.read_text())["chosen"]
+        reset = ("solid_density_kg_m3", "cohesion_N") if ver.is_file() else ()
+        for k, x in chosen.items():
+            if k not in reset:
+                assert getattr(m.contact, k) == x, k      # exactly the parameters the search chose
+        if reset:
+            # re-verified after the density box's reset (docs/CALIBRATION.md, "Bulk density"): rho_s
+            # = target / phi_2D of the new box, and cohesion_N scaled with it (the heap's Bond number)
+            assert m.contact.cohesion_N * chosen["solid_density_kg_m3"] == pytest.approx(
+                chosen["cohesion_N"] * m.contact.solid_density_kg_m3, rel=1e-12)
     assert load_material(ROOT / "configs" / "materials" / f"{name}.yaml") == m
     assert m.targets.cohesion_Pa.value > 0 or m.contact.cohesion_N == 0 or name == "dry_sand"
 

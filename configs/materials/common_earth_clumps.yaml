@@ -5,15 +5,17 @@
 # and the poured heap is the unbonded spoil (docs/CALIBRATION.md, "Bonded common earth").  A constant
 # contact pull (cohesion_N) acts in every bed, the heap's included.  Calibrated at the bench's contact
 # stiffness (k_n below) by python -m coupling.calibrate common_earth_clumps --search --size quick
-# (seventeenth session: 16 design trials, linear surfaces by leave-one-out, 2 rounds of 8 beds): over
-# 8 verification beds the repose (31.6 deg), the cohesion intercept (7.2 kPa) and the bulk density
-# (1712 kg/m^3) meet their targets; the peak friction angle (25.1 deg) is 2.9 deg short of its 2-deg
-# band and the residual angle (22.4 deg) 0.6 deg short; rolling friction ends on its 0.4 bound; the
-# stiffness is 100x short (docs/CALIBRATION.md, "Common earth at the bench's stiffness").
+# (seventeenth session: 16 design trials, linear surfaces by leave-one-out, 2 rounds of 8 beds; rolling
+# friction ends on its 0.4 bound).  Eighteenth session: the density box now settles as the coupled bed
+# does, so the solid density was reset to target / area fraction of that box (2244 -> 2048 kg/m^3)
+# and cohesion_N scaled with it; re-verified on 8 beds (--verify): the means of the repose (33.3 deg),
+# the peak and residual friction angles (28.1 and 24.6 deg), the cohesion intercept (6.0 kPa) and the
+# bulk density (1703 kg/m^3) meet their targets, the peak angle by 0.1 deg with a 95 % interval of
+# [22.2, 34.1] deg over the beds; the stiffness is 40x short (docs/CALIBRATION.md, "Eighteenth session").
 name: common_earth_clumps
 description: common earth, dry to moist, silty and clayey; elongated grains as two-disc clumps, bonded bank
 contact:
-  solid_density_kg_m3: 2244.1371958756913  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
+  solid_density_kg_m3: 2048.253078386225  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 1.6e7                  # per metre of disc thickness; 4x dry_sand_clumps' so that the bench's bucket (5.4e7 N/m
                                   # over its 3.4 m width, as configs/bench.yaml's 5e7) keeps its overlaps under 25 % of r
   k_t_ratio: 0.2857
@@ -21,7 +23,7 @@ contact:
   friction: 0.09792004838641534  # calibrated (search.json)
   wall_friction: 0.5
   rolling_friction: 0.4  # calibrated (search.json)
-  cohesion_N: 63.335672774594194  # calibrated (search.json): the constant contact pull (N per m of depth) at the 10 mm radius; it acts in the heap too
+  cohesion_N: 57.80728868566515  # calibrated (search.json): the constant contact pull (N per m of depth) at the 10 mm radius; it acts in the heap too
   bond_strength_N: 728.0774532168322  # calibrated (search.json): tensile (and shear) strength of a contact bond (N per m of depth) at the 10 mm radius
 bed:
   radius_m: 0.01
@@ -36,14 +38,14 @@ targets:
   cohesion_Pa: {value: 12500.0, tolerance: 7500.0, source: "standard geotechnical range of c' for compacted silty/clayey earth, about 5-20 kPa (e.g. NAVFAC DM-7.02)"}
   bulk_density_kg_m3: {value: 1705.0, tolerance: 51.1, range: [1510, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: earth, dry packed, loose 1510 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 4.4e7, tolerance: 2.4e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): medium clay E_s 15-50 MPa"}
-calibrated:                       # the verified means of python -m coupling.calibrate common_earth_clumps --search --size quick (search.json)
-  repose_deg: 31.63490362171228   # mean of 8 beds
-  friction_angle_deg: 25.08035387853134   # mean of 8 beds
-  residual_friction_angle_deg: 22.438934105250716   # mean of 8 beds
-  cohesion_Pa: 7195.851552200024   # mean of 8 beds
-  bulk_density_kg_m3: 1712.078565216329   # mean of 8 beds
-  bulk_stiffness_Pa: 421190.4647880058   # mean of 8 beds
-  measured_by: "python -m coupling.calibrate common_earth_clumps --search --size quick, round 2 of 2: means over its 8 verification beds (docs/img/calibration/common_earth_clumps_search.json)"
+calibrated:                       # the means of python -m coupling.calibrate common_earth_clumps --verify (verify.json): the material as it stands
+  repose_deg: 33.33122020820705   # mean of 8 beds
+  friction_angle_deg: 28.107621057792024   # mean of 8 beds
+  residual_friction_angle_deg: 24.581213108380155   # mean of 8 beds
+  cohesion_Pa: 5978.189475584755   # mean of 8 beds
+  bulk_density_kg_m3: 1702.5143595455002   # mean of 8 beds
+  bulk_stiffness_Pa: 1035763.2471965165   # mean of 8 beds
+  measured_by: "python -m coupling.calibrate common_earth_clumps --verify --seeds 1 2 3 4 5 6 7 8 (size quick): means over those beds (docs/img/calibration/common_earth_clumps_verify.json; chosen by its search: common_earth_clumps_search.json, solid density reset on the free-fall density box)"
 search:                           # python -m coupling.calibrate common_earth_clumps --search --size quick (docs/CALIBRATION.md)
   # cohesion_N: the constant contact pull, which also acts in the unbonded heap. Without it the
   # fourteenth session's 12 design trials reposed at 22-28 deg, short of the 32.5 deg target

@@ -1,16 +1,19 @@
 # Dry sand of two-disc clumps (elongated grains, aspect 1.53): dry_sand's targets, with the particle shape
 # that discs lack. Calibrated by python -m coupling.calibrate dry_sand_clumps --search --size quick
 # (docs/CALIBRATION.md): on its 4 verification beds repose and bulk density met their targets and the
-# peak friction angle missed by 0.2 deg (36.2 against 34 +- 2). Re-verified as it stands with the
-# current engine on 6 beds (--verify, seventeenth session): density and residual angle pass, repose
-# 27.2 deg misses by 0.2, peak angle 41.8 [37.4, 46.2] deg by 5.8 (the shear box's servo changed
-# after this calibration; docs/CALIBRATION.md, "Re-verifying"). At --size full the same parameters
-# give repose 28.7, peak 32.5 deg, density 1540 (docs/img/calibration/dry_sand_clumps_full_check.json):
-# calibrate at the size you quote. A coupled bed (bed.material) of this material is made of its clumps.
+# peak friction angle missed by 0.2 deg (36.2 against 34 +- 2). Eighteenth session: the density box now
+# settles as the coupled bed does, so the solid density was reset to target / area fraction of that box
+# (1928 -> 1863 kg/m^3); re-verified as it stands on 6 beds (--verify): density (1524 kg/m^3) and
+# intercept pass; repose 28.1 deg misses by 1.1, peak angle 37.7 [31.7, 43.8] deg by 1.7, residual
+# 28.8 deg by 2.2 (the seventeenth session's 6 beds: 27.2, 41.8, 33.2; the shear box's servo changed
+# after this calibration, docs/CALIBRATION.md, "Re-verifying"): the material needs a new search. At
+# --size full the search's parameters gave repose 28.7, peak 32.5 deg, density 1540 before the reset
+# (docs/img/calibration/dry_sand_clumps_full_check.json): calibrate at the size you quote. A coupled
+# bed (bed.material) of this material is made of its clumps.
 name: dry_sand_clumps
 description: dry, clean quartz sand (loose to medium dense), elongated grains as two-disc clumps
 contact:
-  solid_density_kg_m3: 1928.324164599293  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
+  solid_density_kg_m3: 1863.411523945661  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 4.0e6                  # per metre of disc thickness; 4 x dry_sand's: at 1e6 the 20 kPa shear box presses member contacts past the 0.4 r overlap guard
   k_t_ratio: 0.2857
   restitution: 0.3
@@ -31,14 +34,14 @@ targets:
   cohesion_Pa: {value: 0.0, tolerance: 1000.0, source: "dry clean sand is cohesionless (c' = 0; e.g. Das 2010)"}
   bulk_density_kg_m3: {value: 1510.0, tolerance: 45.3, range: [1420, 1600], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated:                       # the means of python -m coupling.calibrate dry_sand_clumps --verify (verify.json): the material as it stands, current engine
-  repose_deg: 27.241859030346365   # mean of 6 beds
-  friction_angle_deg: 41.79130765889968   # mean of 6 beds
-  residual_friction_angle_deg: 33.189633854721144   # mean of 6 beds
-  cohesion_Pa: 229.09508099481081   # mean of 6 beds
-  bulk_density_kg_m3: 1504.058700980367   # mean of 6 beds
-  bulk_stiffness_Pa: 438264.7680959333   # mean of 6 beds
-  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json)"
+calibrated:                       # the means of python -m coupling.calibrate dry_sand_clumps --verify (verify.json): the material as it stands
+  repose_deg: 28.075159914738634   # mean of 6 beds
+  friction_angle_deg: 37.72613615667378   # mean of 6 beds
+  residual_friction_angle_deg: 28.821111827056086   # mean of 6 beds
+  cohesion_Pa: 860.5810507071104   # mean of 6 beds
+  bulk_density_kg_m3: 1524.3948540224803   # mean of 6 beds
+  bulk_stiffness_Pa: 547756.4938296537   # mean of 6 beds
+  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json, solid density reset on the free-fall density box)"
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
   compression_stresses_Pa: [2000.0, 20000.0]

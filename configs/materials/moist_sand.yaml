@@ -4,18 +4,22 @@
 # no disc parameters did. The peak friction angle stays at 22-33 deg (target 34), and the heaps steep
 # enough for the repose jam in the hopper on half the beds (two of this choice's four). The bulk
 # density and the cohesion intercept pass. moist_sand_clumps (clumps and capillary bridges) meets the
-# shear box's targets; coupled beds are discs, so they use this file.
+# shear box's targets; coupled beds are discs, so they use this file. Eighteenth session: the density
+# box now settles as the coupled bed does, so the solid density was reset to target / area fraction of
+# that box (2312 -> 2224 kg/m^3) and cohesion_N scaled with it; re-verified as it stands on its 4 beds
+# (--verify --size full): density (1793 kg/m^3) and intercept (1.0 kPa) pass; the heap jammed on 3 of
+# the 4 beds (the one that drained: 26.7 deg); the peak and residual angles (29.1, 24.9 deg) miss.
 name: moist_sand
 description: moist (damp) sand with apparent capillary cohesion
 contact:
-  solid_density_kg_m3: 2311.6567670481118  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
+  solid_density_kg_m3: 2224.0807855527682  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 1.0e6
   k_t_ratio: 0.2857
   restitution: 0.2
   friction: 0.7544646400947608  # the search's choice (search.json)
   wall_friction: 0.5
   rolling_friction: 0.28465984966002944  # the search's choice (search.json)
-  cohesion_N: 69.78586466560337  # the search's choice (search.json), scaled with the solid density
+  cohesion_N: 67.1420614506496  # the search's choice (search.json), scaled with the solid density
 bed:
   radius_m: 0.01
   radius_spread: 0.2
@@ -28,14 +32,14 @@ targets:
   cohesion_Pa: {value: 2500.0, tolerance: 2500.0, source: "apparent (capillary) cohesion of moist sand, 0-5 kPa (Lu and Likos, Unsaturated Soil Mechanics, 2004)"}
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated:                       # the verified means of python -m coupling.calibrate moist_sand --search --size full (search.json)
-  repose_deg: 30.10517331173128   # mean of 2 beds (2 heaps jammed: unmeasured)
-  friction_angle_deg: 25.576117040410914   # mean of 4 beds
-  residual_friction_angle_deg: 22.384475253497907   # mean of 4 beds
-  cohesion_Pa: 1600.1094416220178   # mean of 4 beds
-  bulk_density_kg_m3: 1788.424093717867   # mean of 4 beds
-  bulk_stiffness_Pa: 308699.6686326717   # mean of 4 beds
-  measured_by: "python -m coupling.calibrate moist_sand --search --size full, round 1 of 2 (no round verified every target on every bed): means over its verification beds (docs/img/calibration/moist_sand_search.json)"
+calibrated:                       # the means of python -m coupling.calibrate moist_sand --verify (verify.json): the material as it stands
+  repose_deg: 26.745388124431912   # 1 bed (3 heaps jammed: unmeasured)
+  friction_angle_deg: 29.128919891767808   # mean of 4 beds
+  residual_friction_angle_deg: 24.904485954329388   # mean of 4 beds
+  cohesion_Pa: 988.7801822231811   # mean of 4 beds
+  bulk_density_kg_m3: 1792.7967699718124   # mean of 4 beds
+  bulk_stiffness_Pa: 382628.4972290308   # mean of 2 beds
+  measured_by: "python -m coupling.calibrate moist_sand --verify --seeds 1 2 3 4 (size full): means over those beds (docs/img/calibration/moist_sand_verify.json; chosen by its search: moist_sand_search.json, solid density reset on the free-fall density box)"
 search:                           # python -m coupling.calibrate moist_sand --search
   # cohesion_N up to 80 N: the 2-D contact-stress estimate c ~ Z F phi_2D tan(phi) / (pi r) (Z ~ 4,
   # phi_2D ~ 0.82) puts 80 N at about 6 kPa, just above the target band's 5 kPa.  rolling_friction up

@@ -3,21 +3,23 @@
 # 34; docs/CALIBRATION.md) and the pendular water as bridges that pull across a gap after contact
 # (contact.cohesion_range_m; taichi_dem.LinearSpringDashpot). A coupled bed (bed.material) of this
 # material is made of its clumps. Calibrated by python -m coupling.calibrate
-# moist_sand_clumps --search --size quick (docs/CALIBRATION.md) on 4 verification beds; re-verified as
-# it stands with the current engine on 6 beds (--verify, seventeenth session): the repose (36.7 deg),
-# the residual angle, the cohesion intercept and the bulk density meet their targets; the peak
-# friction angle (37.2 deg, beds 33.4-46.2) misses its 34 +- 2 by 1.2 deg; the stiffness is 80x short.
+# moist_sand_clumps --search --size quick (docs/CALIBRATION.md) on 4 verification beds. Eighteenth
+# session: the density box now settles as the coupled bed does, so the solid density was reset to
+# target / area fraction of that box (2490 -> 2246 kg/m^3) and cohesion_N scaled with it; re-verified
+# as it stands on 6 beds (--verify): the repose (36.9 deg), the residual angle (34.2), the cohesion
+# intercept (1.2 kPa) and the bulk density (1797 kg/m^3) meet their targets; the peak friction angle
+# (36.7 deg, interval 33.3-40.2 over the beds) misses its 34 +- 2 by 0.7 deg; the stiffness is 60x short.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:
-  solid_density_kg_m3: 2490.4788799734756  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
+  solid_density_kg_m3: 2245.750121201695  # target bulk density / calibrated area fraction (rho_bulk = phi_2D rho_s; docs/CALIBRATION.md)
   k_n_N_m: 4.0e6                  # per metre of disc thickness; as dry_sand_clumps (the 20 kPa box needs it)
   k_t_ratio: 0.2857
   restitution: 0.2
   friction: 0.45392637258020063  # calibrated (search.json)
   wall_friction: 0.5
   rolling_friction: 0.3  # calibrated (search.json; the searched range's upper bound)
-  cohesion_N: 36.488777325841305  # calibrated (search.json): the bridge's pull-off force (N per m of depth) at the 10 mm radius
+  cohesion_N: 32.90318049309557  # calibrated (search.json): the bridge's pull-off force (N per m of depth) at the 10 mm radius
   # rupture gap 1 mm = 0.05 d: a liquid bridge ruptures at about (1 + theta / 2) V^(1/3) (Lian, Thornton &
   # Adams 1993, J. Colloid Interface Sci. 161, 138); V ~ 1e-4 d^3 per bridge, the pendular state of a
   # damp sand (a few per cent water); scaled with r by the coarse-graining rule (a length)
@@ -35,14 +37,14 @@ targets:
   cohesion_Pa: {value: 2500.0, tolerance: 2500.0, source: "apparent (capillary) cohesion of moist sand, 0-5 kPa (Lu and Likos, Unsaturated Soil Mechanics, 2004)"}
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
-calibrated:                       # the means of python -m coupling.calibrate moist_sand_clumps --verify (verify.json): the material as it stands, current engine
-  repose_deg: 36.68550509357945   # mean of 6 beds
-  friction_angle_deg: 37.23283236976416   # mean of 6 beds
-  residual_friction_angle_deg: 34.70722736784051   # mean of 6 beds
-  cohesion_Pa: 1325.8929737652863   # mean of 6 beds
-  bulk_density_kg_m3: 1800.1362941866616   # mean of 6 beds
-  bulk_stiffness_Pa: 307095.468142459   # mean of 6 beds
-  measured_by: "python -m coupling.calibrate moist_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/moist_sand_clumps_verify.json; chosen by its search: moist_sand_clumps_search.json)"
+calibrated:                       # the means of python -m coupling.calibrate moist_sand_clumps --verify (verify.json): the material as it stands
+  repose_deg: 36.856762310535494   # mean of 6 beds
+  friction_angle_deg: 36.73093790967191   # mean of 6 beds
+  residual_friction_angle_deg: 34.16473433417875   # mean of 6 beds
+  cohesion_Pa: 1174.7030872958828   # mean of 6 beds
+  bulk_density_kg_m3: 1797.23639282903   # mean of 6 beds
+  bulk_stiffness_Pa: 381585.911799838   # mean of 6 beds
+  measured_by: "python -m coupling.calibrate moist_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/moist_sand_clumps_verify.json; chosen by its search: moist_sand_clumps_search.json, solid density reset on the free-fall density box)"
 search:                           # python -m coupling.calibrate moist_sand_clumps --search --size quick (docs/CALIBRATION.md)
   parameters: {friction: [0.3, 1.0], rolling_friction: [0.0, 0.3], cohesion_N: [0.0, 40.0]}
   trials: 12

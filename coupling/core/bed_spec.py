@@ -149,8 +149,9 @@ def settled_bed_warnings(cfg, spec: BedSpec, surface_y_m: float, bulk_density_kg
     message naming its key: its depth against ``bed.depth_m`` (the fill only aims at it,
     :data:`SETTLED_OVER_FILLED`), and for ``bed.material`` its bulk density (the bed's mass over
     its box up to the median surface, kg/m^3) against the material's bulk-density target.  The
-    calibration measures that density in a box settled by quenching (docs/CALIBRATION.md, "Bulk
-    density"); a bed that packs otherwise carries other masses and another bank volume per tonne."""
+    calibration measures that density in a box settled as this bed is, by a free fall from its
+    lattice (docs/CALIBRATION.md, "Bulk density"); a bed that packs otherwise carries other masses
+    and another bank volume per tonne."""
     out = []
     depth = surface_y_m - spec.floor_y_m
     asked = cfg.bed.depth_m

@@ -1,7 +1,14 @@
 """Bulk density of a settled bed.
 
 A box of width W (rigid floor and walls) is filled with the material's discs on a loose lattice
-and settled under gravity (``taichi_dem.settle`` with quenching).  In an interior window (4 mean
+and settled under gravity as the coupled bed is (:mod:`coupling.core.bed_generation`): the lattice
+falls freely and the discs are never stopped (``taichi_dem.settle`` without quenching) until their
+kinetic energy is spent.  The box used to be quench-settled (every disc stopped every 0.02 s for
+the first 3 s), which arrests the collapse of the lattice in a looser packing than a free fall
+or a consolidated shear box reaches (common_earth_clumps: area fraction 0.763 quenched, 0.832
+free, 0.802 in the shear box at 10 kPa; dry_sand: 0.797, 0.811, 0.812; three beds each,
+docs/CALIBRATION.md, "Bulk density"), so a material calibrated on it packed 9 % denser in the
+coupled bed than its target.  In an interior window (4 mean
 radii from the walls and floor, 4 below the median surface) the solid area fraction phi_2D is
 measured by sampling points (:func:`coupling.studies.validation.dem.area_fraction`), and
 
@@ -48,8 +55,9 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
         x, r = fill_bed(mat, 0.0, 0.0, W, lattice_height(mat, H), seed)
         add_particles(sim, mat, x, r, seed=seed)
         m_g_r = mat.contact.solid_density_kg_m3 * math.pi * mat.bed.radius_m ** 3 * max(gravity_m_s2, 1.0)
-        prep["settle_s"] = float(td().settle(sim, ke_per_disc_J=1e-6 * m_g_r, max_time_s=6.0,
-                                             check_every_s=0.02, quench=True))
+        # free fall from the lattice, as the coupled bed settles (module docstring)
+        prep["settle_s"] = float(td().settle(sim, ke_per_disc_J=1e-6 * m_g_r, max_time_s=10.0,
+                                             check_every_s=0.02, quench=False))
     else:
         add_particles(sim, mat, np.asarray(positions, float), np.asarray(radii, float), seed=seed)
         prep["settle_s"] = 0.0
