@@ -298,6 +298,8 @@ def test_the_calibration_box_packs_as_the_coupled_bed(tmp_path, taichi_runtime):
     # does (a free fall from the lattice), so a material's calibrated bulk density is the density
     # its coupled bed packs at. The low-friction two-disc clumps of common_earth_clumps are where the
     # old quench-settled box parted most from the bed (area fraction 0.763 against 0.832)
+    import taichi_dem as td
+
     from coupling.core.bed import get_bed
     from coupling.studies.calibration.density import bulk_density
     from coupling.studies.validation.dem import area_fraction, surface_height
@@ -308,8 +310,6 @@ def test_the_calibration_box_packs_as_the_coupled_bed(tmp_path, taichi_runtime):
                                 length_m=0.6, depth_m=0.25, behind_teeth_m=0.3, headroom_m=0.5)
     cfg, _ = load_config(cfg_path)
     spec = place_bed(cfg, 0.0, 0.0, 1.0, 1.0, 9.81)
-    import taichi_dem as td
-
     a = get_bed(td, spec, tmp_path / "beds").arrays()
     x, rad = a["x_m"], a["radius_m"]
     xc, top = surface_height(x, rad, spec.x_min_m, spec.x_max_m, 4.0 * r)
@@ -319,5 +319,5 @@ def test_the_calibration_box_packs_as_the_coupled_bed(tmp_path, taichi_runtime):
     # the calibration's quick box (20 x 15 diameters) on two beds; they scatter by about 0.5 %
     phi_box = [bulk_density(mat, width_m=0.4, height_m=0.3, seed=k)["area_fraction"] for k in (1, 2)]
     # within the bulk-density tolerance of issue 15 (3 %); this bed packs 2 % looser than the box
-    # (0.816 against 0.831), the quench-settled box 8 % looser than the bed
+    # (0.816 against 0.831); the quench-settled box (0.763) lay 6.5 % below it
     assert phi_bed == pytest.approx(np.mean(phi_box), rel=0.03)

@@ -8,9 +8,11 @@ the first 3 s), which arrests the collapse of the lattice in a looser packing th
 or a consolidated shear box reaches (common_earth_clumps: area fraction 0.763 quenched, 0.832
 free, 0.802 in the shear box at 10 kPa; dry_sand: 0.797, 0.811, 0.812; three beds each,
 docs/CALIBRATION.md, "Bulk density"), so a material calibrated on it packed 9 % denser in the
-coupled bed than its target.  In an interior window (4 mean
-radii from the walls and floor, 4 below the median surface) the solid area fraction phi_2D is
-measured by sampling points (:func:`coupling.studies.validation.dem.area_fraction`), and
+coupled bed than its target.
+
+In an interior window (4 mean radii from the walls and floor, 4 below the median surface) the solid
+area fraction phi_2D is measured by sampling points
+(:func:`coupling.studies.validation.dem.area_fraction`), and
 
     rho_bulk = phi_2D rho_s                                                       [kg/m^3]
 
