@@ -225,7 +225,7 @@ def test_library_materials_load_with_cited_targets(name):
     else:
         # calibrated values come from the record: the search's verified means at its chosen parameters,
         # or, where the material was re-verified as it stands (--verify), that file's means
-        res = json.loads(rec.read_text())
+        search = res = json.loads(rec.read_text())
         ver = rec.with_name(f"{name}_verify.json")
         if ver.is_file():
             v = json.loads(ver.read_text())
@@ -240,7 +240,7 @@ def test_library_materials_load_with_cited_targets(name):
         for k in ("repose_deg", "friction_angle_deg", "residual_friction_angle_deg", "cohesion_Pa",
                   "bulk_density_kg_m3", "bulk_stiffness_Pa"):
             assert cal[k] == pytest.approx(res["measured"][k]["mean"], rel=1e-5), k
-        chosen = json.loads(rec.read_text())["chosen"]
+        chosen = search["chosen"]
         reset = ("solid_density_kg_m3", "cohesion_N") if ver.is_file() else ()
         for k, x in chosen.items():
             if k not in reset:

@@ -301,8 +301,8 @@ def test_the_calibration_box_packs_as_the_coupled_bed(tmp_path, taichi_runtime):
     import taichi_dem as td
 
     from coupling.core.bed import get_bed
-    from coupling.studies.calibration.density import bulk_density
-    from coupling.studies.validation.dem import area_fraction, surface_height
+    from coupling.studies.calibration.density import bulk_density, interior_window
+    from coupling.studies.validation.dem import area_fraction
 
     mat = load_material("common_earth_clumps")
     r = mat.bed.radius_m
@@ -312,9 +312,8 @@ def test_the_calibration_box_packs_as_the_coupled_bed(tmp_path, taichi_runtime):
     spec = place_bed(cfg, 0.0, 0.0, 1.0, 1.0, 9.81)
     a = get_bed(td, spec, tmp_path / "beds").arrays()
     x, rad = a["x_m"], a["radius_m"]
-    xc, top = surface_height(x, rad, spec.x_min_m, spec.x_max_m, 4.0 * r)
-    g = 4.0 * r                                            # the box's window: 4 r inside every side
-    window = (spec.x_min_m + g, spec.x_max_m - g, spec.floor_y_m + g, float(np.nanmedian(top)) - g)
+    # measured as the box is: 4 r inside the walls, the floor and the median surface
+    window, _ = interior_window(x, rad, r, spec.x_min_m, spec.x_max_m, spec.floor_y_m)
     phi_bed = area_fraction(x, rad, window, n_side=400)
     # the calibration's quick box (20 x 15 diameters) on two beds; they scatter by about 0.5 %
     phi_box = [bulk_density(mat, width_m=0.4, height_m=0.3, seed=k)["area_fraction"] for k in (1, 2)]

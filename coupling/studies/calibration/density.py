@@ -68,15 +68,25 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
     return sim, prep
 
 
+def interior_window(p, rr, r_mean: float, x0_m: float, x1_m: float, floor_m: float = 0.0,
+                    margin_radii: float = 4.0) -> tuple[tuple[float, float, float, float], float]:
+    """The window (x0, x1, y0, y1) [m] ``margin_radii`` mean radii inside the walls x0_m and x1_m, the
+    floor and the median surface (tops in bins 2 r wide) of a settled bed of discs at p, radii rr;
+    and that surface's height [m].  The density box's window, and the one a coupled bed is held to."""
+    xc, top = surface_height(p, rr, x0_m, x1_m, 2.0 * r_mean)
+    surf = float(np.nanmedian(top))
+    g = margin_radii * r_mean
+    box = (x0_m + g, x1_m - g, floor_m + g, surf - g)
+    if box[3] - box[2] < 4.0 * r_mean:
+        raise RuntimeError(f"bulk density: the bed ({surf - floor_m:.3g} m) is too shallow for a window "
+                           f"{g:.3g} m inside it")
+    return box, surf
+
+
 def bulk_density_of(sim, rho_s: float, r_mean: float, width_m: float, margin_radii: float = 4.0) -> dict:
     """Area fraction and 2-D bulk density in the interior window of a settled box bed (module docstring)."""
     p, rr, m = np.asarray(sim.positions()), np.asarray(sim.radii()), np.asarray(sim.masses())
-    xc, top = surface_height(p, rr, 0.0, width_m, 2.0 * r_mean)
-    surf = float(np.nanmedian(top))
-    g = margin_radii * r_mean
-    box = (g, width_m - g, g, surf - g)
-    if box[3] - box[2] < 4.0 * r_mean:
-        raise RuntimeError(f"bulk density: the bed ({surf:.3g} m) is too shallow for a window {g:.3g} m inside it")
+    box, surf = interior_window(p, rr, r_mean, 0.0, width_m, margin_radii=margin_radii)
     phi = area_fraction(p, rr, box, n_side=400)
     inside = (p[:, 0] > box[0]) & (p[:, 0] < box[1]) & (p[:, 1] > box[2]) & (p[:, 1] < box[3])
     a_win = (box[1] - box[0]) * (box[3] - box[2])
