@@ -203,6 +203,47 @@ def test_bulk_density_hex_lattice_and_settled_bed(taichi_runtime):
     assert 0.7 < b["area_fraction"] < hexphi
 
 
+@pytest.mark.parametrize("shape", ["disc", "clump"])
+def test_strike_off_levels_a_settled_bed_that_stays_at_rest(taichi_runtime, shape):
+    """The compression specimen struck off flush (compression.strike_off): nothing is left above the
+    surface's lowest point, the rest is the settled bed's particles where they lay (same mass; for
+    clumps the same members, so their centres, angles and sizes were carried over), and resettled in
+    the new box they stay where they were: 95 % of the members move by under 0.1 r and none by more
+    than 0.5 r (a few grains slide or turn by up to 0.4 r while the contacts' tangential
+    springs, lost in the move, build up again; a wrong angle or size would put members up to 0.8 r
+    off, overlapping), and the platen then loads the bed with a positive, linear modulus."""
+    from coupling.studies.calibration.compression import confined_compression, strike_off
+    from coupling.studies.calibration.density import settled_box
+    from coupling.studies.validation.dem import surface_height
+
+    extra = {} if shape == "disc" else {"shape": {"kind": "clump", "members": [[-0.4, 0.0, 0.75], [0.4, 0.0, 0.75]]}}
+    k_n = 1e6 if shape == "disc" else 4e6        # as the library's clumps: the 20 kPa step needs it
+    mat = MaterialSpec.model_validate({"name": "test", "contact": {"friction": 0.5, "rolling_friction": 0.1,
+                                                                   "k_n_N_m": k_n}, **extra})
+    r, W, H = mat.bed.radius_m, 0.32, 0.24
+    sim, _ = settled_box(mat, width_m=W, height_m=H, seed=5)
+    p, rr, m = np.asarray(sim.positions()), np.asarray(sim.radii()), np.asarray(sim.masses())
+    level = float(np.nanmin(surface_height(p, rr, 0.0, W, 2 * r)[1]))
+    if shape == "disc":
+        kept = p[:, 1] + rr <= level
+    else:
+        owner = np.asarray(sim.clump_of_disc())
+        kept = np.ones(int(sim.n_clumps), bool)
+        kept[owner[p[:, 1] + rr > level]] = False      # clumps with a member above the level ...
+        kept = kept[owner]                              # ... go with all their members
+    new, cut = strike_off(sim, mat, width_m=W, height_m=H, seed=5)
+    q, qr = np.asarray(new.positions()), np.asarray(new.radii())
+    assert cut["level_m"] == pytest.approx(level) and 0 < kept.sum() < len(p)
+    assert len(q) == kept.sum() and np.allclose(qr, rr[kept])
+    assert float(np.asarray(new.masses()).sum()) == pytest.approx(float(m[kept].sum()), rel=1e-9)
+    moved = np.hypot(*(q - p[kept]).T)
+    assert np.percentile(moved, 95) < 0.1 * r and np.max(moved) < 0.5 * r, (np.percentile(moved, 95) / r,
+                                                                            np.max(moved) / r)
+    assert np.max(q[:, 1] + qr) <= level + 0.02 * r
+    out = confined_compression(mat, width_m=W, height_m=H, sim=new, n_steps=2, flush=False)
+    assert out["modulus_Pa"] > 0 and out["r2"] > 0.95
+
+
 # ------------------------------------------------------------------ the material schema and the CLI
 def test_library_names_every_material_file():
     """coupling.core.material.LIBRARY (what the library checks and validation case 8 iterate) is

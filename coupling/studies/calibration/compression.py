@@ -1,8 +1,9 @@
 """Confined (oedometric) compression: the constrained modulus of a bed in a rigid box.
 
-A bed in a box with a rigid floor and side walls (:func:`.density.settled_box`) is loaded by a
-platen (:class:`.scene.Servo`) in equal stress steps from a seating stress sigma_0 to sigma_max
-(incremental loading, as a lab oedometer); at each step the servo holds sigma_k W t (t = 1 m)
+A bed in a box with a rigid floor and side walls (:func:`.density.settled_box`), struck off flush
+at the lowest point of its surface (:func:`strike_off`, as a lab specimen is trimmed level with its
+mould), is loaded by a platen (:class:`.scene.Servo`) in equal stress steps from a seating stress
+sigma_0 to sigma_max (incremental loading, as a lab oedometer); at each step the servo holds sigma_k W t (t = 1 m)
 until the force stays within 1 % and the discs are still, and the platen height y_k is recorded.
 Strain eps_k = (y_0 - y_k) / y_0 from the platen's travel over the platen-floor distance at seating
 (as a lab measures it; it includes the two wall contacts' compliance); the constrained modulus
@@ -35,8 +36,9 @@ import numpy as np
 from mechanism.model import GRAVITY_M_S2 as G
 
 from coupling.core.material import MaterialSpec
-from coupling.studies.calibration.density import bulk_density_of, settled_box
-from coupling.studies.calibration.scene import Servo, servo_to
+from coupling.studies.calibration.density import settled_box
+from coupling.studies.calibration.scene import Servo, particle_extent, servo_to, td
+from coupling.studies.validation.dem import surface_height
 
 
 def hex_modulus(k_n: float, k_t: float = 0.0, thickness_m: float = 1.0) -> float:
@@ -55,13 +57,60 @@ def hex_column_modulus(k_n: float, k_t: float, n_rows: int, radius_m: float, thi
     return H0 / compliance
 
 
+def strike_off(sim, mat: MaterialSpec, *, width_m: float, height_m: float, seed: int = 1,
+               gravity_m_s2: float = G, law_over: dict | None = None):
+    """The settled box bed struck off flush, as a lab specimen is trimmed level with its mould
+    before the load cap goes on: the particles that reach above the lowest point of the surface
+    (the surface's tops in bins 2 mean radii wide, :func:`~coupling.studies.validation.dem.surface_height`)
+    are taken out, and the rest is placed as it lay in a new box and settled again.  A free-fall bed's
+    surface is not flat (0.80 m wide dry_sand: tops 0.57-0.65 m, 4 diameters apart), and a rigid
+    platen seated on it rests on its highest grains alone: at the seating stress of a 0.8 m box
+    (1.6 kN) a single disc on k_n = 1e6 N/m overlaps it by 0.16 r, and the next steps push it past
+    the engine's overlap guard.  Returns the new Simulation and a dict of the cut (level, particles
+    removed, resettling time)."""
+    t0 = time.perf_counter()
+    W = float(width_m)
+    p, rr = np.asarray(sim.positions()), np.asarray(sim.radii())
+    r_mean = mat.bed.radius_m
+    _, top = surface_height(p, rr, 0.0, W, 2.0 * r_mean)
+    level = float(np.nanmin(top))
+    disc_top = p[:, 1] + rr
+    if mat.shape.kind == "disc":
+        keep = disc_top <= level
+        centres, bound, angles = p[keep], rr[keep], None
+    else:
+        owner = np.asarray(sim.clump_of_disc())
+        n_c = int(sim.n_clumps)
+        k = len(mat.shape.members)
+        # a clump stays if all of its members are below the level; its bounding radius for
+        # add_particles is scale x extent x radius_m, the scale from its first member's radius
+        highest = np.full(n_c, -np.inf)
+        np.maximum.at(highest, owner, disc_top)
+        keep = highest <= level
+        first = rr[np.arange(n_c) * k]
+        scale = first / (float(mat.shape.members[0][2]) * r_mean)
+        centres = np.asarray(sim.clump_positions())[keep]
+        bound = (scale * particle_extent(mat) * r_mean)[keep]
+        angles = np.asarray(sim.clump_angles())[keep]
+    n_before = int(keep.size)
+    new, _ = settled_box(mat, width_m=W, height_m=height_m, seed=seed, gravity_m_s2=gravity_m_s2,
+                         positions=centres, radii=bound, angles=angles, law_over=law_over)
+    m_g_r = mat.contact.solid_density_kg_m3 * math.pi * r_mean ** 3 * max(gravity_m_s2, 1.0)
+    settle_s = float(td().settle(new, ke_per_disc_J=1e-6 * m_g_r, max_time_s=10.0, check_every_s=0.02,
+                                 quench=False))
+    return new, {"level_m": level, "surface_max_m": float(np.nanmax(top)), "particles_before": n_before,
+                 "particles_removed": int(n_before - keep.sum()), "resettle_s": settle_s,
+                 "wall_s": time.perf_counter() - t0}
+
+
 def confined_compression(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int = 1,
                          stresses_Pa: tuple[float, float] | None = None, n_steps: int = 5,
                          gravity_m_s2: float = G, positions=None, radii=None, law_over: dict | None = None,
-                         sim=None, every: int = 8) -> dict:
+                         sim=None, every: int = 8, flush: bool = True) -> dict:
     """Load a box bed in stress steps and fit the constrained modulus (module docstring).  ``sim``: an
     already settled box bed from :func:`.density.settled_box` (the density test's); otherwise one is
-    built (``positions``/``radii`` place the discs as given, e.g. a lattice)."""
+    built (``positions``/``radii`` place the discs as given, e.g. a lattice).  A settled bed is first
+    struck off flush (:func:`strike_off`; ``flush=False``: it has been already)."""
     from scipy.stats import linregress
 
     t0 = time.perf_counter()
@@ -71,6 +120,10 @@ def confined_compression(mat: MaterialSpec, *, width_m: float, height_m: float, 
     if sim is None:
         sim, prep = settled_box(mat, width_m=W, height_m=height_m, seed=seed, gravity_m_s2=gravity_m_s2,
                                 positions=positions, radii=radii, law_over=law_over)
+    if flush and positions is None:
+        # a placed lattice (the closed-form tests) is flat already; a settled bed is struck off
+        sim, prep["strike_off"] = strike_off(sim, mat, width_m=W, height_m=height_m, seed=seed,
+                                             gravity_m_s2=gravity_m_s2, law_over=law_over)
     # a bonded material is the bank: cemented where its settled grains touch (the density is the
     # settled bed's, measured before)
     bonds_made = sim.bond_contacts() if sim.law.bonds and sim.bond_count() == 0 else 0

@@ -93,17 +93,19 @@ def fill_bed(mat: MaterialSpec, xmin: float, ymin: float, xmax: float, ymax: flo
                             jitter=1.0, gap=gap, seed=seed)
 
 
-def add_particles(sim, mat: MaterialSpec, x, r, seed: int = 0) -> None:
+def add_particles(sim, mat: MaterialSpec, x, r, seed: int = 0, angle=None) -> None:
     """Add the material's particles at centres x with bounding radii r from :func:`fill_bed`: discs,
     or clumps of the ``shape.members`` template (in units of the particle radius) scaled by
-    r / (extent radius_m), at random angles (``seed``), through ``Simulation.add_clumps``."""
+    r / (extent radius_m), at the given angles [rad] or random ones (``seed``), through
+    ``Simulation.add_clumps``."""
     rho = mat.contact.solid_density_kg_m3
     if mat.shape.kind == "disc":
         sim.add_discs(x=x, radius=r, density=np.full(len(r), rho))
         return
     r0 = mat.bed.radius_m
     members = np.asarray(mat.shape.members, float) * r0
-    angle = np.random.default_rng(seed + 7919).uniform(0.0, 2.0 * math.pi, len(r))
+    if angle is None:
+        angle = np.random.default_rng(seed + 7919).uniform(0.0, 2.0 * math.pi, len(r))
     sim.add_clumps(x=x, members=members, density=rho, angle=angle, scale=np.asarray(r) / (particle_extent(mat) * r0))
 
 
