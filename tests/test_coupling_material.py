@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from coupling.core.bed_generation import make_simulation
-from coupling.core.bed_spec import bed_contact, place_bed
+from coupling.core.bed_spec import DEPTH_TOLERANCE, bed_contact, place_bed
 from coupling.core.config import ConfigError, load_config, physics_digest, resolved_dict, validate
 from coupling.core.material import load_material
 from coupling.run import main
@@ -81,7 +81,7 @@ def test_a_config_without_material_keeps_its_bed_keys():
     from coupling.core.bed_spec import BED_FORMAT
     old = {k: v for k, v in asdict(spec).items()
            if k not in ("cohesion_N", "wall_friction", "material", "cohesion_range_m",
-                            "bond_strength_N", "bond_shear_strength_N", "clump_members")}
+                            "bond_strength_N", "bond_shear_strength_N", "clump_members", "aim_depth_m")}
     old["format"] = BED_FORMAT
     assert spec.key() == hashlib.sha256(json.dumps(old, sort_keys=True).encode()).hexdigest()[:20]
     assert spec.key() != replace(spec, cohesion_N=1.0).key()
@@ -283,7 +283,7 @@ def test_a_clump_bed_that_settles_off_its_depth_is_filled_once_more():
     assert off == pytest.approx(-0.15)
     assert again.fill_height_m == pytest.approx(spec.fill_height_m / 0.85)
     assert again.wall_height_m == pytest.approx(again.fill_height_m + 0.5)
-    assert aimed_depth_m(again) * 0.85 == pytest.approx(cfg.bed.depth_m)     # aims to land on depth_m
+    assert aimed_depth_m(again) == pytest.approx(cfg.bed.depth_m)     # still aims to land on depth_m
     assert again.key() != spec.key() and replace(again, fill_height_m=spec.fill_height_m,
                                                  wall_height_m=spec.wall_height_m) == spec
     low = replace(spec, domain_m=(spec.domain_m[0], (spec.domain_m[1][0], spec.floor_y_m + spec.fill_height_m + 0.6)))
@@ -307,11 +307,18 @@ def test_the_calibration_box_packs_as_the_coupled_bed(tmp_path, taichi_runtime):
     mat = load_material("common_earth_clumps")
     r = mat.bed.radius_m
     cfg_path = _material_config(tmp_path, material="common_earth_clumps", disc_radius_m=r,
-                                length_m=0.6, depth_m=0.25, behind_teeth_m=0.3, headroom_m=0.5)
+                                length_m=0.6, depth_m=0.25, behind_teeth_m=0.3, headroom_m=0.8)
     cfg, _ = load_config(cfg_path)
     spec = place_bed(cfg, 0.0, 0.0, 1.0, 1.0, 9.81)
-    a = get_bed(td, spec, tmp_path / "beds").arrays()
+    bed = get_bed(td, spec, tmp_path / "beds")
+    a = bed.arrays()
     x, rad = a["x_m"], a["radius_m"]
+    # bed_generation.fill_by_mass: the fill holds the mass of a 0.25 m bed at the calibrated bulk
+    # density, so the clumps settle within the depth tolerance at once (the disc ratio's aim settled
+    # this material 13-15 % short and filled it twice)
+    assert spec.aim_depth_m == pytest.approx(0.25)
+    assert bed.surface_y_m - spec.floor_y_m == pytest.approx(0.25, rel=DEPTH_TOLERANCE)
+    assert json.loads((bed.folder / "meta.json").read_text())["refill_height_m"] is None
     # measured as the box is: 4 r inside the walls, the floor and the median surface
     window, _ = interior_window(x, rad, r, spec.x_min_m, spec.x_max_m, spec.floor_y_m)
     phi_bed = area_fraction(x, rad, window, n_side=400)

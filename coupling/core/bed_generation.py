@@ -12,9 +12,11 @@ Generation (``BED_FORMAT`` 4; ``TILED_FORMAT`` 2):
   with spacing 2 r_max, jittered by ``bed.jitter`` r, radii uniform in r (1 +- spread), settled
   under gravity until the rms disc speed falls below ``bed.settle_rms_speed_m_s`` (after at least
   ``bed.settle_min_s``).  A clump bed (``spec.clump_members``) puts one clump per site, spaced by
-  its extent and turned by a random angle (:func:`add_particles`); one that settles more than
-  5 % off the depth aimed at is filled once more with the fill scaled by aimed / settled
-  (:func:`clump_refill`; ``CLUMP_FILL_FORMAT`` in clump beds' keys).
+  its extent and turned by a random angle (:func:`add_particles`).  For a material with a
+  calibrated bulk density its fill holds the mass of the bed asked for at that density
+  (:func:`fill_by_mass`); one that settles more than 5 % off the depth aimed at is filled once more
+  with the fill scaled by aimed / settled (:func:`clump_refill`; ``CLUMP_FILL_FORMAT`` in clump
+  beds' keys).
   The lattice collapses into a random packing (settled / filled depth ~0.87), which takes a
   physical time (~0.3-0.6 s) whatever r, i.e. a number of steps ~ 1/dt ~ 1/r: the cost grows as
   N^1.5 and a ~1M-disc bed would take hours.  Then :func:`drain`: the bed's slowest elastic mode
@@ -259,13 +261,51 @@ def drain(sim, spec: BedSpec, walls) -> float:
     return v_rms
 
 
+def lattice_mass_kg(spec: BedSpec) -> float:
+    """Mass [kg] of the particles :func:`lattice` puts in ``spec``'s box: discs rho pi r_i^2 t, or
+    clumps rho A (s_i)^2 t with A the template's union area at ``radius_m`` and s_i = size / radius_m
+    (as :func:`add_particles` scales them)."""
+    _, size = lattice(spec)
+    t, rho = spec.thickness_m, spec.density_kg_m3
+    if spec.clump_members is None:
+        return float(rho * np.pi * np.sum(size ** 2) * t)
+    from taichi_dem import clump_geometry
+
+    area = clump_geometry(np.asarray(spec.clump_members, dtype=float) * spec.radius_m)["area_m2"]
+    return float(rho * area * np.sum((size / spec.radius_m) ** 2) * t)
+
+
+def fill_by_mass(spec: BedSpec, depth_m: float, bulk_density_kg_m3: float, iterations: int = 4) -> BedSpec:
+    """``spec`` with the fill height that holds the mass of a bed ``depth_m`` deep at the material's
+    calibrated bulk density (which the calibration's box measures on a bed settled as this one is,
+    docs/CALIBRATION.md, "Bulk density"): settled depth = lattice mass / (rho_bulk W t), by mass
+    conservation, the fill scaled by depth_m / that depth until the lattice's whole rows settle it
+    (a few passes; each row is about 2 extents).  The ratio of settled to filled depth depends on
+    how the particles pack (the common earth's low-friction clumps settled 13-15 % below the disc
+    ratio's aim, and were filled twice), their mass does not.  ``aim_depth_m`` records depth_m.
+    A fill that would reach past the domain's top is left as it was (with a warning)."""
+    width = spec.x_max_m - spec.x_min_m
+    out = spec
+    for _ in range(iterations):
+        settled = lattice_mass_kg(out) / (bulk_density_kg_m3 * width * out.thickness_m)
+        fill = out.fill_height_m * depth_m / settled
+        out = replace(out, fill_height_m=float(fill), wall_height_m=float(fill + 0.5), aim_depth_m=float(depth_m))
+    if spec.floor_y_m + out.fill_height_m + 0.5 > spec.domain_m[1][1]:
+        log.warning("bed: a fill of %.3g m (by the material's bulk density) would reach past the domain "
+                    "(raise bed.headroom_m); filling %.3g m as the disc ratio aims", out.fill_height_m,
+                    spec.fill_height_m)
+        return spec
+    return out
+
+
 def clump_refill(spec: BedSpec, surface_y_m: float) -> tuple[BedSpec, float] | None:
     """A clump bed that settled more than ``DEPTH_TOLERANCE`` off the depth its fill aimed at
     (:func:`~coupling.core.bed_spec.aimed_depth_m`) is filled once more, from the lattice, with the
     fill height scaled by aimed / settled: (the spec to fill, settled / aimed - 1), or None.  The
     fill's aim assumes that clumps settle from their lattice as discs do, and they need not: a
     low-friction two-disc clump packs denser (the sixteenth session's common earth bed settled
-    15 % short).  Discs are never refilled (their ratio is measured: ``SETTLED_OVER_FILLED``); nor
+    15 % short); a material with a calibrated bulk density is filled by mass instead
+    (:func:`fill_by_mass`), and this is its safety net.  Discs are never refilled (their ratio is measured: ``SETTLED_OVER_FILLED``); nor
     is a bed whose new lattice would reach past the domain's top or its walls."""
     if spec.clump_members is None:
         return None
@@ -278,7 +318,7 @@ def clump_refill(spec: BedSpec, surface_y_m: float) -> tuple[BedSpec, float] | N
         log.warning("bed: the clumps settled %.0f %% off the depth aimed at; a refill %.3g m high would "
                     "reach past the domain (raise bed.headroom_m)", 100 * off, fill)
         return None
-    return replace(spec, fill_height_m=float(fill), wall_height_m=float(fill + 0.5)), off
+    return replace(spec, fill_height_m=float(fill), wall_height_m=float(fill + 0.5), aim_depth_m=float(aim)), off
 
 
 def _settle_refined(td, spec: BedSpec, coarse_bed: Callable):

@@ -13,7 +13,8 @@ import numpy as np
 
 BED_FORMAT = 4          # bump when the generator changes, so old caches are not reused
 TILED_FORMAT = 2        # the same for the refined (tiled) generator (in the key of tiled beds only)
-CLUMP_FILL_FORMAT = 2   # the same for clump beds (in their keys only): 2 = filled again when off the depth
+CLUMP_FILL_FORMAT = 3   # the same for clump beds (in their keys only): 2 = filled again when off the
+                        # depth; 3 = a material's clumps filled by mass (bed_generation.fill_by_mass)
 TILE_MIN_DISCS: int | None = 150_000   # beds of at least this many discs are refined; None: never
 # Settled depth / filled depth of this generator's lattice (radius spread 0-0.2), measured on
 # generated beds (0.84 at r = 0.08 m and 7 rows, 0.88 at r = 0.03 m and 60 rows); used only to aim the
@@ -59,6 +60,9 @@ class BedSpec:
     # a clump material's template: rows (dx, dy, r) in units of radius_m (None: discs); each
     # particle is the template scaled by its size r (1 +- spread) / radius_m, at a random angle
     clump_members: tuple[tuple[float, float, float], ...] | None = None
+    # the settled depth the fill aims at (m), where the fill was sized for it by the lattice's mass
+    # (bed_generation.fill_by_mass); None: fill_height_m x settled_over_filled
+    aim_depth_m: float | None = None
 
     @property
     def disc_wall_friction(self) -> float:
@@ -84,7 +88,7 @@ class BedSpec:
         d = asdict(self)
         for k, default in (("cohesion_N", 0.0), ("wall_friction", None), ("material", None),
                            ("cohesion_range_m", 0.0), ("bond_strength_N", 0.0), ("bond_shear_strength_N", None),
-                           ("clump_members", None)):
+                           ("clump_members", None), ("aim_depth_m", None)):
             if d[k] == default:
                 del d[k]
         d["format"] = BED_FORMAT
@@ -124,7 +128,7 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
     # DEM domain: the bed box and its floor aprons, with room above for the bucket and its load
     domain = ((float(x_min - APRON_M - 0.5), float(floor - 1.0)),
               (float(x_max + APRON_M + 0.5), float(surface + b.headroom_m)))
-    return BedSpec(x_min_m=float(x_min), x_max_m=float(x_max), floor_y_m=float(floor),
+    spec = BedSpec(x_min_m=float(x_min), x_max_m=float(x_max), floor_y_m=float(floor),
                    fill_height_m=float(fill), wall_height_m=float(fill + 0.5),
                    radius_m=b.disc_radius_m, radius_spread=law["radius_spread"],
                    density_kg_m3=law["solid_density_kg_m3"], jitter=b.jitter, seed=cfg.run.seed,
@@ -139,6 +143,14 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
                    material=law["material"], cohesion_range_m=law["cohesion_range_m"],
                    bond_strength_N=law["bond_strength_N"], bond_shear_strength_N=law["bond_shear_strength_N"],
                    clump_members=law["clump_members"])
+    if members is not None and b.material is not None:
+        from coupling.core.bed_generation import fill_by_mass
+        from coupling.core.material import load_material
+
+        rho_b = load_material(b.material).calibrated.bulk_density_kg_m3
+        if rho_b is not None:
+            spec = fill_by_mass(spec, b.depth_m, rho_b)
+    return spec
 
 
 DEPTH_TOLERANCE = 0.05  # settled depth within this fraction of bed.depth_m, else a warning [-]
@@ -226,7 +238,10 @@ def settled_over_filled(members) -> float:
 
 
 def aimed_depth_m(spec: BedSpec) -> float:
-    """The settled depth [m] that ``spec``'s fill height aims at (``bed.depth_m`` for a coupled bed)."""
+    """The settled depth [m] that ``spec``'s fill height aims at (``bed.depth_m`` for a coupled bed):
+    ``spec.aim_depth_m`` where the fill was sized for it, else the fill times :func:`settled_over_filled`."""
+    if spec.aim_depth_m is not None:
+        return spec.aim_depth_m
     return spec.fill_height_m * settled_over_filled(spec.clump_members)
 
 
