@@ -244,6 +244,23 @@ def test_strike_off_levels_a_settled_bed_that_stays_at_rest(taichi_runtime, shap
     assert out["modulus_Pa"] > 0 and out["r2"] > 0.95
 
 
+def test_a_hopper_that_arches_is_tapped_until_it_drains(taichi_runtime):
+    """moist_sand with a stronger pull (100 N) arches over the 8 d outlet of a 200-disc hopper.
+    Untapped, the pour jams with most discs in the hopper, and the hopper, stopped where it is,
+    lets the few on the floor come to rest (a moving pose would drag them forever). Tapped (the
+    funnel shaken sideways once the flow stalls, repose.TAP_*), the same hopper drains after the
+    stall, every disc reaches the heap and it gets an angle on both flanks."""
+    from coupling.studies.calibration.repose import TAP_AFTER_S, poured_heap
+
+    mat = with_contact(load_material("moist_sand"), cohesion_N=100.0)
+    stuck = poured_heap(mat, n_discs=200, seed=1, tap=False)
+    assert stuck["status"].startswith("jammed") and "did not come to rest" not in stuck["status"]
+    assert stuck["n_in_heap"] < 100 and math.isnan(stuck["mean_deg"]) and stuck["tapped_at_s"] is None
+    tapped = poured_heap(mat, n_discs=200, seed=1)
+    assert tapped["status"] == "drained" and tapped["n_in_heap"] == 200
+    assert tapped["tapped_at_s"] > TAP_AFTER_S and 0.0 < tapped["mean_deg"] < 90.0
+
+
 # ------------------------------------------------------------------ the material schema and the CLI
 def test_library_names_every_material_file():
     """coupling.core.material.LIBRARY (what the library checks and validation case 8 iterate) is

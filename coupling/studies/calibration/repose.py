@@ -6,9 +6,12 @@ horizontal, outlet ``outlet_diameters`` mean diameters wide, closed by a gate) a
 The hopper is a kinematic body that rises (at most 0.2 m/s) so that its outlet stays
 ``drop_diameters`` above the heap under it, as a pour from a spout held just above the heap: the
 discs never fall far (a fall of a few decimetres at the soft stiffnesses of a calibration bed would
-overlap discs by a quarter of their radius on landing).  A hopper from which no disc leaves for
-``jam_s`` (a cohesive arch over the outlet) ends the pour as "jammed" and stays where it is; a heap
-of fewer than half the discs gets no angle (NaN, with the status).
+overlap discs by a quarter of their radius on landing).  A cohesive or rolling-resistant fill
+arches over the outlet: when no disc has left for ``TAP_AFTER_S`` the funnel is tapped, shaken
+sideways by half a diameter at 5 Hz (about 1 g) for the rest of the pour, as a lab taps a funnel
+(``tapped_at_s`` in the result; ``tap=False`` never taps).  A hopper from which no disc leaves for
+``jam_s`` (of tapping) ends the pour as "jammed" and stays where it is; a heap of fewer than half the
+discs gets no angle (NaN, with the status).
 
 (b) Lifted cylinder (the 2-D "container lift" test): a column of discs settled between two vertical
 walls of one kinematic body; the walls are lifted together at ``lift_speed_m_s`` and the column
@@ -49,8 +52,15 @@ def _profile(sim, x0: float, x1: float, r: float, below_y: float = math.inf) -> 
     return p, rr, xc, top
 
 
+# Tapping a stalled hopper: a horizontal shake x = A sin(2 pi f t) of the funnel, A = 0.5 d and
+# f = 5 Hz, peak acceleration A (2 pi f)^2 = 1.0 g at d = 2 cm (a lab taps a funnel that arches);
+# it starts when no disc has left for TAP_AFTER_S and runs to the end of the pour
+TAP_AMPLITUDE_D, TAP_HZ, TAP_AFTER_S = 0.5, 5.0, 0.5
+
+
 def poured_heap(mat: MaterialSpec, *, n_discs: int, seed: int = 1, outlet_diameters: float = 8.0,
-                drop_diameters: float = 3.0, max_s: float = 30.0, jam_s: float = 2.0) -> dict:
+                drop_diameters: float = 3.0, max_s: float = 30.0, jam_s: float = 2.0,
+                tap: bool = True) -> dict:
     """Pour ``n_discs`` from a hopper onto a rough floor and fit both flanks (module docstring)."""
     t_wall = time.perf_counter()
     r = mat.bed.radius_m
@@ -96,6 +106,9 @@ def poured_heap(mat: MaterialSpec, *, n_discs: int, seed: int = 1, outlet_diamet
     h = every * sim.dt
     n_check = max(1, int(round(0.02 / h)))
     last_n, last_t = -1, sim.time
+    t_pour, tap_from = sim.time, None                   # the pour began, the tapping began [s]
+    x_h = 0.0                                           # the hopper's sideways offset (tapping) [m]
+    amp, omega = TAP_AMPLITUDE_D * d, 2.0 * math.pi * TAP_HZ
     while True:
         p = np.asarray(sim.positions())
         rr = np.asarray(sim.radii())
@@ -107,21 +120,31 @@ def poured_heap(mat: MaterialSpec, *, n_discs: int, seed: int = 1, outlet_diamet
             break
         if n_up != last_n:
             last_n, last_t = n_up, sim.time
+        elif tap and tap_from is None and sim.time - last_t > TAP_AFTER_S:
+            tap_from, last_t = sim.time, sim.time                      # an arch: tap the funnel
         elif sim.time - last_t > jam_s:
-            status = f"jammed: no disc left the hopper for {jam_s} s, {n_up} still in it"
+            status = (f"jammed: no disc left the hopper for {jam_s} s"
+                      + (" of tapping" if tap_from is not None else "") + f", {n_up} still in it")
             break
         want = top + drop_diameters * d + rmax
         for _ in range(n_check):
             vy = v_lift if want > y_o else 0.0
             y_o += vy * h
-            hopper.set_pose(0.0, y_o, 0.0, vx=0.0, vy=vy, omega=0.0)
+            x_h, vx = 0.0, 0.0
+            if tap_from is not None:
+                ph = omega * (sim.time + h - tap_from)
+                x_h, vx = amp * math.sin(ph), amp * omega * math.cos(ph)
+            hopper.set_pose(x_h, y_o, 0.0, vx=vx, vy=vy, omega=0.0)
             sim.step(every)
         if sim.time > max_s:
             status = f"stopped at max_s = {max_s} s with {n_up} discs still in the hopper"
             break
     if status == "drained":
         hopper.set_pose(0.0, 50.0 * (y_f + H_res), 0.0)                # empty: out of reach
-    # else the hopper stays where it is, holding what it holds (a jump would drop them on the heap)
+    else:
+        # the hopper stays where it is, holding what it holds (a jump would drop them on the heap),
+        # and stops: a pose's velocity drags the discs touching it (contact damping and friction)
+        hopper.set_pose(x_h, y_o, 0.0)
     try:
         s2 = settle_after(sim, ke_per_disc_J=1e-6 * e, max_s=10.0, check_every_s=0.1, min_s=0.3)
     except RuntimeError as exc:
@@ -140,7 +163,8 @@ def poured_heap(mat: MaterialSpec, *, n_discs: int, seed: int = 1, outlet_diamet
     return {"method": "poured heap (rising hopper)", **_angles(fit), "fit": fit, "pos": p, "rad": rr,
             "xc": xc, "top": top, "n_discs": int(sim.n_discs), "outlet_width_m": w,
             "drop_height_m": drop_diameters * d, "outlet_final_m": y_o, "floor_half_length_m": half,
-            "status": status, "n_in_heap": n_heap, "settle_s": s2["settle_time_s"], "seed": seed, "dt_s": sim.dt,
+            "status": status, "tapped_at_s": None if tap_from is None else float(tap_from - t_pour),
+            "n_in_heap": n_heap, "settle_s": s2["settle_time_s"], "seed": seed, "dt_s": sim.dt,
             "simulated_s": float(sim.time), "wall_s": time.perf_counter() - t_wall}
 
 

@@ -118,6 +118,10 @@ def fit_flanks(xc: np.ndarray, top: np.ndarray, lo: float = 0.15, hi: float = 0.
     flank = atan(|slope|) [deg] of a least-squares line (np.polyfit); a flank with fewer than three
     bins in the band gets NaN and a note.  Returns left/right/mean angles, fits, bins used, rms."""
     ok = np.isfinite(top)
+    if not ok.any():                     # nothing on the floor (a hopper that jammed at once)
+        none = {"angle_deg": float("nan"), "bins": 0, "note": "no disc on the floor"}
+        return {"height_m": 0.0, "peak_x_m": float("nan"), "left": dict(none), "right": dict(none),
+                "mean_deg": float("nan")}
     h = top - base
     hmax = float(np.nanmax(h[ok]))
     ipk = int(np.nanargmax(np.where(ok, h, -np.inf)))
