@@ -155,10 +155,11 @@ def poured_heap(mat: MaterialSpec, *, n_discs: int, seed: int = 1, outlet_diamet
     n_heap = int(np.count_nonzero(np.asarray(sim.positions())[:, 1] < y_o - rmax))
     p, rr, xc, top = _profile(sim, -half, half, r, below_y=y_o - rmax)
     fit = fit_flanks(xc, top)
-    if n_heap < 0.5 * n_discs or "did not come to rest" in status:      # too small a heap, or still moving
+    # too small a heap, or still moving (discs counted as the engine's: a clump's members each)
+    if n_heap < 0.5 * sim.n_discs or "did not come to rest" in status:
         for side in ("left", "right"):
             fit[side] = dict(fit[side], angle_deg=float("nan"),
-                             note=f"heap of {n_heap} of {n_discs} discs only ({status})")
+                             note=f"heap of {n_heap} of {sim.n_discs} discs only ({status})")
         fit["mean_deg"] = float("nan")
     return {"method": "poured heap (rising hopper)", **_angles(fit), "fit": fit, "pos": p, "rad": rr,
             "xc": xc, "top": top, "n_discs": int(sim.n_discs), "outlet_width_m": w,
