@@ -6,9 +6,10 @@
 # moist_sand_clumps --search --size quick (docs/CALIBRATION.md) on 4 verification beds. Eighteenth
 # session: the density box now settles as the coupled bed does, so the solid density was reset to
 # target / area fraction of that box (2490 -> 2246 kg/m^3) and cohesion_N scaled with it; re-verified
-# as it stands on 6 beds (--verify): the repose (36.9 deg), the residual angle (34.2), the cohesion
-# intercept (1.2 kPa) and the bulk density (1797 kg/m^3) meet their targets; the peak friction angle
-# (36.7 deg, interval 33.3-40.2 over the beds) misses its 34 +- 2 by 0.7 deg; the stiffness is 60x short.
+# as it stands on 12 beds (--verify; 6 in the eighteenth session, 6 more in the nineteenth): the repose
+# (36.3 deg, interval 32.6-40.1; the beds scatter by 5.9 deg), the residual angle (32.6), the cohesion
+# intercept (1.1 kPa) and the bulk density (1802 kg/m^3) meet their targets; the peak friction angle
+# (36.7 deg, interval 34.5-38.8) misses its 34 +- 2 by 0.7 deg; the stiffness is 45x short.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:
@@ -38,13 +39,13 @@ targets:
   bulk_density_kg_m3: {value: 1795.0, tolerance: 53.9, range: [1690, 1900], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, damp, loose 1690 / bank 1900 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
 calibrated:                       # the means of python -m coupling.calibrate moist_sand_clumps --verify (verify.json): the material as it stands
-  repose_deg: 36.856762310535494   # mean of 6 beds
-  friction_angle_deg: 36.73093790967191   # mean of 6 beds
-  residual_friction_angle_deg: 34.16473433417875   # mean of 6 beds
-  cohesion_Pa: 1174.7030872958828   # mean of 6 beds
-  bulk_density_kg_m3: 1797.23639282903   # mean of 6 beds
-  bulk_stiffness_Pa: 381585.911799838   # mean of 6 beds
-  measured_by: "python -m coupling.calibrate moist_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/moist_sand_clumps_verify.json; chosen by its search: moist_sand_clumps_search.json, solid density reset on the free-fall density box)"
+  repose_deg: 36.344874373597364   # mean of 12 beds
+  friction_angle_deg: 36.67309734233169   # mean of 12 beds
+  residual_friction_angle_deg: 32.614527761078016   # mean of 12 beds
+  cohesion_Pa: 1136.3110056841651   # mean of 12 beds
+  bulk_density_kg_m3: 1802.2729553404333   # mean of 12 beds
+  bulk_stiffness_Pa: 527369.1056850739   # mean of 12 beds
+  measured_by: "python -m coupling.calibrate moist_sand_clumps --verify --seeds 1 2 3 4 5 6 7 8 9 10 11 12 (size quick): means over those beds (docs/img/calibration/moist_sand_clumps_verify.json; chosen by its search: moist_sand_clumps_search.json, solid density reset on the free-fall density box)"
 search:                           # python -m coupling.calibrate moist_sand_clumps --search --size quick (docs/CALIBRATION.md)
   parameters: {friction: [0.3, 1.0], rolling_friction: [0.0, 0.3], cohesion_N: [0.0, 40.0]}
   trials: 12
