@@ -289,7 +289,8 @@ def fill_by_mass(spec: BedSpec, depth_m: float, bulk_density_kg_m3: float, itera
     for _ in range(iterations):
         settled = lattice_mass_kg(out) / (bulk_density_kg_m3 * width * out.thickness_m)
         fill = out.fill_height_m * depth_m / settled
-        out = replace(out, fill_height_m=float(fill), wall_height_m=float(fill + 0.5), aim_depth_m=float(depth_m))
+        out = replace(out, fill_height_m=float(fill), wall_height_m=float(fill + 0.5),
+                      aim_depth_m=float(depth_m))
     if spec.floor_y_m + out.fill_height_m + 0.5 > spec.domain_m[1][1]:
         log.warning("bed: a fill of %.3g m (by the material's bulk density) would reach past the domain "
                     "(raise bed.headroom_m); filling %.3g m as the disc ratio aims", out.fill_height_m,
@@ -305,8 +306,9 @@ def clump_refill(spec: BedSpec, surface_y_m: float) -> tuple[BedSpec, float] | N
     fill's aim assumes that clumps settle from their lattice as discs do, and they need not: a
     low-friction two-disc clump packs denser (the sixteenth session's common earth bed settled
     15 % short); a material with a calibrated bulk density is filled by mass instead
-    (:func:`fill_by_mass`), and this is its safety net.  Discs are never refilled (their ratio is measured: ``SETTLED_OVER_FILLED``); nor
-    is a bed whose new lattice would reach past the domain's top or its walls."""
+    (:func:`fill_by_mass`), and this is its safety net.  Discs are never refilled (their ratio is
+    measured: ``SETTLED_OVER_FILLED``); nor is a bed whose new lattice would reach past the domain's
+    top or its walls."""
     if spec.clump_members is None:
         return None
     aim = aimed_depth_m(spec)
@@ -318,7 +320,8 @@ def clump_refill(spec: BedSpec, surface_y_m: float) -> tuple[BedSpec, float] | N
         log.warning("bed: the clumps settled %.0f %% off the depth aimed at; a refill %.3g m high would "
                     "reach past the domain (raise bed.headroom_m)", 100 * off, fill)
         return None
-    return replace(spec, fill_height_m=float(fill), wall_height_m=float(fill + 0.5), aim_depth_m=float(aim)), off
+    return (replace(spec, fill_height_m=float(fill), wall_height_m=float(fill + 0.5), aim_depth_m=float(aim)),
+            off)
 
 
 def _settle_refined(td, spec: BedSpec, coarse_bed: Callable):

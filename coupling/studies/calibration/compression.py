@@ -3,8 +3,9 @@
 A bed in a box with a rigid floor and side walls (:func:`.density.settled_box`), struck off flush
 at the lowest point of its surface (:func:`strike_off`, as a lab specimen is trimmed level with its
 mould), is loaded by a platen (:class:`.scene.Servo`) in equal stress steps from a seating stress
-sigma_0 to sigma_max (incremental loading, as a lab oedometer); at each step the servo holds sigma_k W t (t = 1 m)
-until the force stays within 1 % and the discs are still, and the platen height y_k is recorded.
+sigma_0 to sigma_max (incremental loading, as a lab oedometer); at each step the servo holds
+sigma_k W t (t = 1 m) until the force stays within 1 % and the discs are still, and the platen
+height y_k is recorded.
 Strain eps_k = (y_0 - y_k) / y_0 from the platen's travel over the platen-floor distance at seating
 (as a lab measures it; it includes the two wall contacts' compliance); the constrained modulus
 

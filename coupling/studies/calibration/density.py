@@ -37,7 +37,8 @@ from coupling.studies.validation.dem import area_fraction, surface_height
 
 
 def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int = 1,
-                gravity_m_s2: float = G, positions=None, radii=None, angles=None, law_over: dict | None = None):
+                gravity_m_s2: float = G, positions=None, radii=None, angles=None,
+                law_over: dict | None = None):
     """A box (floor y = 0, walls x = 0 and x = W, 3 H high) with the material's discs: a loose
     lattice settled under gravity to about ``height_m``, or the given positions and radii as they are
     (no settling; for clumps: centres, bounding radii and ``angles`` [rad], as
@@ -62,7 +63,8 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
         prep["settle_s"] = float(td().settle(sim, ke_per_disc_J=1e-6 * m_g_r, max_time_s=10.0,
                                              check_every_s=0.02, quench=False))
     else:
-        add_particles(sim, mat, np.asarray(positions, float), np.asarray(radii, float), seed=seed, angle=angles)
+        add_particles(sim, mat, np.asarray(positions, float), np.asarray(radii, float), seed=seed,
+                      angle=angles)
         prep["settle_s"] = 0.0
     prep["n_discs"] = int(sim.n_discs)
     prep["wall_s"] = time.perf_counter() - t0
