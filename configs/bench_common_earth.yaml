@@ -2,10 +2,11 @@
 # configs/bench.yaml's machine, drive, schedule and bed box, with the bed made of the library's
 # common_earth_clumps (bed.material; configs/materials/common_earth_clumps.yaml): two-disc clumps
 # whose contact law comes from the material, scaled to bed.disc_radius_m by its coarse-graining rule,
-# and whose settled bank is cemented by contact bonds before the bucket arrives. Over 8 calibration
-# beds this soil reposes at 33.3 deg, its shear box gives a 28.1 deg peak angle and a 6.0 kPa intercept,
-# and its density box packs at 1703 kg/m^3, as this bed does (docs/CALIBRATION.md, "Bulk density");
-# the bench's own soil reposes at 18.5 deg.
+# and whose settled bank is cemented by contact bonds before the bucket arrives. Over 12 calibration
+# beds this soil reposes at 32.7 deg, its shear box gives a 28.1 deg peak angle and a 6.3 kPa intercept,
+# and its density box packs at 1706 kg/m^3, as this bed does (docs/CALIBRATION.md, "Bulk density");
+# the bench's own soil reposes at 18.5 deg. The bed is filled by mass at that density and settles to
+# its depth in one fill; two beds (--replicates 2): mean cutting resistance 83 kN, peak drag 294 kN.
 # It is not the acceptance bench: the bench's convergence case (docs/VALIDATION.md) is measured on
 # configs/bench.yaml. Measured cost and headline figures: docs/COUPLING.md, "A dig on a calibrated soil".
 run:
