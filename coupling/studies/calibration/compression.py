@@ -58,6 +58,14 @@ def hex_column_modulus(k_n: float, k_t: float, n_rows: int, radius_m: float, thi
     return H0 / compliance
 
 
+# The compression box's overlap guard [fraction of the smaller radius]: the platen, seated on a
+# struck-off surface that still varies by a diameter, carries the first load steps on its highest
+# few grains, and a grain over a stiff force chain (one at a side wall) is pressed into the platen
+# past the engine's default 0.25 r before the grains around it take their share (moist_sand bed 4
+# at full size); as the shear box allows 0.4 r where a grain at the split is squeezed (shear.py)
+PLATEN_OVERLAP_FRACTION = 0.4
+
+
 def strike_off(sim, mat: MaterialSpec, *, width_m: float, height_m: float, seed: int = 1,
                gravity_m_s2: float = G, law_over: dict | None = None):
     """The settled box bed struck off flush, as a lab specimen is trimmed level with its mould
@@ -95,7 +103,8 @@ def strike_off(sim, mat: MaterialSpec, *, width_m: float, height_m: float, seed:
         angles = np.asarray(sim.clump_angles())[keep]
     n_before = int(keep.size)
     new, _ = settled_box(mat, width_m=W, height_m=height_m, seed=seed, gravity_m_s2=gravity_m_s2,
-                         positions=centres, radii=bound, angles=angles, law_over=law_over)
+                         positions=centres, radii=bound, angles=angles, law_over=law_over,
+                         max_overlap_fraction=PLATEN_OVERLAP_FRACTION)
     m_g_r = mat.contact.solid_density_kg_m3 * math.pi * r_mean ** 3 * max(gravity_m_s2, 1.0)
     settle_s = float(td().settle(new, ke_per_disc_J=1e-6 * m_g_r, max_time_s=10.0, check_every_s=0.02,
                                  quench=False))

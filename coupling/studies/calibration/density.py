@@ -38,11 +38,12 @@ from coupling.studies.validation.dem import area_fraction, surface_height
 
 def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int = 1,
                 gravity_m_s2: float = G, positions=None, radii=None, angles=None,
-                law_over: dict | None = None):
+                law_over: dict | None = None, max_overlap_fraction: float = 0.25):
     """A box (floor y = 0, walls x = 0 and x = W, 3 H high) with the material's discs: a loose
     lattice settled under gravity to about ``height_m``, or the given positions and radii as they are
     (no settling; for clumps: centres, bounding radii and ``angles`` [rad], as
-    :func:`~.scene.add_particles` takes them).  Returns the Simulation and a dict of its preparation."""
+    :func:`~.scene.add_particles` takes them).  ``max_overlap_fraction``: the engine's overlap guard
+    (its default 0.25 r).  Returns the Simulation and a dict of its preparation."""
     t0 = time.perf_counter()
     W, H = float(width_m), float(height_m)
     law_over = dict(law_over or {})
@@ -50,7 +51,8 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
                  if k not in ("cohesion_N", "bond_strength_N", "bond_shear_strength_N")}
     sim = td().Simulation(law=mat.law(**law_over), wall_law=mat.wall_law(**wall_over),
                           gravity=(0.0, -gravity_m_s2), thickness_m=1.0, dt=None,
-                          domain=((-0.5 * W, -0.5 * H), (1.5 * W, 4.0 * H)))
+                          domain=((-0.5 * W, -0.5 * H), (1.5 * W, 4.0 * H)),
+                          max_overlap_fraction=max_overlap_fraction)
     sim.add_segment((0.0, 0.0), (W, 0.0))
     sim.add_segment((0.0, 0.0), (0.0, 3.0 * H))
     sim.add_segment((W, 0.0), (W, 3.0 * H))
