@@ -33,7 +33,7 @@ calibrated:                       # the means of python -m coupling.calibrate dr
   residual_friction_angle_deg: 25.529937709793042   # mean of 4 beds
   cohesion_Pa: 721.4041779740401   # mean of 4 beds
   bulk_density_kg_m3: 1505.8609995092927   # mean of 4 beds
-  bulk_stiffness_Pa: 395269.56605977926   # mean of 2 beds
+  bulk_stiffness_Pa: 507023.94936538464   # mean of 4 beds (the compression specimen struck off flush: all 4 load)
   measured_by: "python -m coupling.calibrate dry_sand --verify --seeds 1 2 3 4 (size full): means over those beds (docs/img/calibration/dry_sand_verify.json; chosen by its search: dry_sand_search.json, solid density reset on the free-fall density box)"
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
