@@ -143,13 +143,10 @@ def place_bed(cfg, lowest_y_m: float, tip_x_m: float, forward_x: float,
                    material=law["material"], cohesion_range_m=law["cohesion_range_m"],
                    bond_strength_N=law["bond_strength_N"], bond_shear_strength_N=law["bond_shear_strength_N"],
                    clump_members=law["clump_members"])
-    if members is not None and b.material is not None:
+    if members is not None and law["bulk_density_kg_m3"] is not None:
         from coupling.core.bed_generation import fill_by_mass
-        from coupling.core.material import load_material
 
-        rho_b = load_material(b.material).calibrated.bulk_density_kg_m3
-        if rho_b is not None:
-            spec = fill_by_mass(spec, b.depth_m, rho_b)
+        spec = fill_by_mass(spec, b.depth_m, law["bulk_density_kg_m3"])
     return spec
 
 
@@ -198,7 +195,7 @@ def bed_contact(cfg, thickness_m: float) -> dict:
                     k_t_ratio=d.k_t_ratio, rolling_friction=d.rolling_friction, cohesion_N=0.0,
                     cohesion_range_m=0.0, bond_strength_N=0.0, bond_shear_strength_N=None,
                     wall_friction=None, solid_density_kg_m3=b.solid_density_kg_m3,
-                    radius_spread=b.radius_spread, clump_members=None)
+                    radius_spread=b.radius_spread, clump_members=None, bulk_density_kg_m3=None)
     from coupling.core.material import load_material
 
     mat = load_material(b.material)
@@ -212,7 +209,9 @@ def bed_contact(cfg, thickness_m: float) -> dict:
                 radius_spread=mat.bed.radius_spread, reference_radius_m=g.reference_radius_m,
                 clump_members=tuple(tuple(float(v) for v in m) for m in mat.shape.members)
                 if mat.shape.kind == "clump" else None,
-                k_n_exponent=g.k_n_exponent, cohesion_exponent=g.cohesion_exponent)
+                k_n_exponent=g.k_n_exponent, cohesion_exponent=g.cohesion_exponent,
+                # the calibrated bulk density the fill of a clump bed is sized by (None: not measured)
+                bulk_density_kg_m3=mat.calibrated.bulk_density_kg_m3)
 
 
 def bed_walls(spec: BedSpec) -> list[tuple[tuple[float, float], tuple[float, float]]]:

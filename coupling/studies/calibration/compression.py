@@ -38,7 +38,7 @@ from mechanism.model import GRAVITY_M_S2 as G
 
 from coupling.core.material import MaterialSpec
 from coupling.studies.calibration.density import settled_box
-from coupling.studies.calibration.scene import Servo, particle_extent, servo_to, td
+from coupling.studies.calibration.scene import Servo, particle_extent, servo_to
 from coupling.studies.validation.dem import surface_height
 
 
@@ -102,14 +102,11 @@ def strike_off(sim, mat: MaterialSpec, *, width_m: float, height_m: float, seed:
         bound = (scale * particle_extent(mat) * r_mean)[keep]
         angles = np.asarray(sim.clump_angles())[keep]
     n_before = int(keep.size)
-    new, _ = settled_box(mat, width_m=W, height_m=height_m, seed=seed, gravity_m_s2=gravity_m_s2,
-                         positions=centres, radii=bound, angles=angles, law_over=law_over,
-                         max_overlap_fraction=PLATEN_OVERLAP_FRACTION)
-    m_g_r = mat.contact.solid_density_kg_m3 * math.pi * r_mean ** 3 * max(gravity_m_s2, 1.0)
-    settle_s = float(td().settle(new, ke_per_disc_J=1e-6 * m_g_r, max_time_s=10.0, check_every_s=0.02,
-                                 quench=False))
+    new, prep = settled_box(mat, width_m=W, height_m=height_m, seed=seed, gravity_m_s2=gravity_m_s2,
+                            positions=centres, radii=bound, angles=angles, law_over=law_over,
+                            max_overlap_fraction=PLATEN_OVERLAP_FRACTION, settle=True)
     return new, {"level_m": level, "surface_max_m": float(np.nanmax(top)), "particles_before": n_before,
-                 "particles_removed": int(n_before - keep.sum()), "resettle_s": settle_s,
+                 "particles_removed": int(n_before - keep.sum()), "resettle_s": prep["settle_s"],
                  "wall_s": time.perf_counter() - t0}
 
 

@@ -38,12 +38,13 @@ from coupling.studies.validation.dem import area_fraction, surface_height
 
 def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int = 1,
                 gravity_m_s2: float = G, positions=None, radii=None, angles=None,
-                law_over: dict | None = None, max_overlap_fraction: float = 0.25):
+                law_over: dict | None = None, max_overlap_fraction: float = 0.25,
+                settle: bool | None = None):
     """A box (floor y = 0, walls x = 0 and x = W, 3 H high) with the material's discs: a loose
-    lattice settled under gravity to about ``height_m``, or the given positions and radii as they are
-    (no settling; for clumps: centres, bounding radii and ``angles`` [rad], as
-    :func:`~.scene.add_particles` takes them).  ``max_overlap_fraction``: the engine's overlap guard
-    (its default 0.25 r).  Returns the Simulation and a dict of its preparation."""
+    lattice settled under gravity to about ``height_m``, or the given positions and radii (for clumps:
+    centres, bounding radii and ``angles`` [rad], as :func:`~.scene.add_particles` takes them), as they
+    are or, with ``settle=True``, settled as the lattice is.  ``max_overlap_fraction``: the engine's
+    overlap guard (its default 0.25 r).  Returns the Simulation and a dict of its preparation."""
     t0 = time.perf_counter()
     W, H = float(width_m), float(height_m)
     law_over = dict(law_over or {})
@@ -60,14 +61,17 @@ def settled_box(mat: MaterialSpec, *, width_m: float, height_m: float, seed: int
     if positions is None:
         x, r = fill_bed(mat, 0.0, 0.0, W, lattice_height(mat, H), seed)
         add_particles(sim, mat, x, r, seed=seed)
+    else:
+        add_particles(sim, mat, np.asarray(positions, float), np.asarray(radii, float), seed=seed,
+                      angle=angles)
+    prep["settle_s"] = 0.0
+    if settle is None:
+        settle = positions is None
+    if settle:
         m_g_r = mat.contact.solid_density_kg_m3 * math.pi * mat.bed.radius_m ** 3 * max(gravity_m_s2, 1.0)
         # free fall from the lattice, as the coupled bed settles (module docstring)
         prep["settle_s"] = float(td().settle(sim, ke_per_disc_J=1e-6 * m_g_r, max_time_s=10.0,
                                              check_every_s=0.02, quench=False))
-    else:
-        add_particles(sim, mat, np.asarray(positions, float), np.asarray(radii, float), seed=seed,
-                      angle=angles)
-        prep["settle_s"] = 0.0
     prep["n_discs"] = int(sim.n_discs)
     prep["wall_s"] = time.perf_counter() - t0
     return sim, prep
