@@ -6,7 +6,9 @@
 # (1928 -> 1863 kg/m^3); re-verified as it stands on 6 beds (--verify): density (1524 kg/m^3) and
 # intercept pass; repose 28.1 deg misses by 1.1, peak angle 37.7 [31.7, 43.8] deg by 1.7, residual
 # 28.8 deg by 2.2 (the seventeenth session's 6 beds: 27.2, 41.8, 33.2; the shear box's servo changed
-# after this calibration, docs/CALIBRATION.md, "Re-verifying"): the material needs a new search. At
+# after this calibration, docs/CALIBRATION.md, "Re-verifying"): the material needs a new search.
+# Nineteenth session, 12 beds: repose 27.9 [26.8, 28.9] misses by 0.9, peak 36.6 [33.1, 40.2] by 0.6,
+# residual 28.9 by 2.1, and the free fit's intercept (1.3 kPa, a cohesionless sand's) by 0.3 kPa. At
 # --size full the search's parameters gave repose 28.7, peak 32.5 deg, density 1540 before the reset
 # (docs/img/calibration/dry_sand_clumps_full_check.json): calibrate at the size you quote. A coupled
 # bed (bed.material) of this material is made of its clumps.
@@ -35,13 +37,13 @@ targets:
   bulk_density_kg_m3: {value: 1510.0, tolerance: 45.3, range: [1420, 1600], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
 calibrated:                       # the means of python -m coupling.calibrate dry_sand_clumps --verify (verify.json): the material as it stands
-  repose_deg: 28.075159914738634   # mean of 6 beds
-  friction_angle_deg: 37.72613615667378   # mean of 6 beds
-  residual_friction_angle_deg: 28.821111827056086   # mean of 6 beds
-  cohesion_Pa: 860.5810507071104   # mean of 6 beds
-  bulk_density_kg_m3: 1524.3948540224803   # mean of 6 beds
-  bulk_stiffness_Pa: 547756.4938296537   # mean of 6 beds
-  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json, solid density reset on the free-fall density box)"
+  repose_deg: 27.855753717170035   # mean of 12 beds
+  friction_angle_deg: 36.61729041126065   # mean of 12 beds
+  residual_friction_angle_deg: 28.89249736813043   # mean of 12 beds
+  cohesion_Pa: 1275.7732255734911   # mean of 12 beds
+  bulk_density_kg_m3: 1521.450275603912   # mean of 12 beds
+  bulk_stiffness_Pa: 720644.5152528711   # mean of 12 beds
+  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 7 8 9 10 11 12 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json, solid density reset on the free-fall density box)"
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
   compression_stresses_Pa: [2000.0, 20000.0]
