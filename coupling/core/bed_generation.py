@@ -275,6 +275,11 @@ def lattice_mass_kg(spec: BedSpec) -> float:
     return float(rho * area * np.sum((size / spec.radius_m) ** 2) * t)
 
 
+def _fill_fits(spec: BedSpec, fill_m: float) -> bool:
+    """Whether a lattice ``fill_m`` high and its walls (0.5 m above it) stay under the domain's top."""
+    return spec.floor_y_m + fill_m + 0.5 <= spec.domain_m[1][1]
+
+
 def fill_by_mass(spec: BedSpec, depth_m: float, bulk_density_kg_m3: float, iterations: int = 4) -> BedSpec:
     """``spec`` with the fill height that holds the mass of a bed ``depth_m`` deep at the material's
     calibrated bulk density (which the calibration's box measures on a bed settled as this one is,
@@ -291,7 +296,7 @@ def fill_by_mass(spec: BedSpec, depth_m: float, bulk_density_kg_m3: float, itera
         fill = out.fill_height_m * depth_m / settled
         out = replace(out, fill_height_m=float(fill), wall_height_m=float(fill + 0.5),
                       aim_depth_m=float(depth_m))
-    if spec.floor_y_m + out.fill_height_m + 0.5 > spec.domain_m[1][1]:
+    if not _fill_fits(spec, out.fill_height_m):
         log.warning("bed: a fill of %.3g m (by the material's bulk density) would reach past the domain "
                     "(raise bed.headroom_m); filling %.3g m as the disc ratio aims", out.fill_height_m,
                     spec.fill_height_m)
@@ -316,7 +321,7 @@ def clump_refill(spec: BedSpec, surface_y_m: float) -> tuple[BedSpec, float] | N
     if abs(off) <= DEPTH_TOLERANCE:
         return None
     fill = spec.fill_height_m / (1.0 + off)
-    if spec.floor_y_m + fill + 0.5 > spec.domain_m[1][1]:
+    if not _fill_fits(spec, fill):
         log.warning("bed: the clumps settled %.0f %% off the depth aimed at; a refill %.3g m high would "
                     "reach past the domain (raise bed.headroom_m)", 100 * off, fill)
         return None
