@@ -273,6 +273,45 @@ def test_cli_pour_in_metres_keeps_the_outlet(taichi_runtime, tmp_path):
     assert r1["drop_height_m"] == pytest.approx(r0["drop_height_m"])
 
 
+def test_cli_heap_in_diameters_keeps_the_discs_and_the_repose_cases_read_their_own_heap(taichi_runtime, tmp_path):
+    """--heap diameters: the same discs at both radii, so the heap at r/2 stands about half as high in
+    metres; the validation's two repose cases each read only a study of their own heap."""
+    from coupling.studies.coarse_graining import main
+    from coupling.studies.validation.convergence import coarse_graining
+    from coupling.studies.validation.runner import Context
+
+    out = tmp_path / "cg"
+    main([str(ROOT / "configs" / "materials" / "dry_sand.yaml"), "--out", str(out), "--size", "tiny",
+          "--replicates", "2", "--tests", "repose", "--heap-discs", "16", "--heap", "diameters"])
+    path = out / "coarse_graining.json"
+    res = json.loads(path.read_text())
+    assert res["sizes"]["heap"] == "diameters" and res["sizes"]["heap_discs_r_half"] == 16
+    assert [x["heap"]["n_discs"] for k in ("r", "r_half") for x in res["runs"][k]] == [16] * 4
+    h0 = np.mean([x["heap"]["height_m"] for x in res["runs"]["r"]])
+    h1 = np.mean([x["heap"]["height_m"] for x in res["runs"]["r_half"]])
+    assert 0.3 < h1 / h0 < 0.7
+    # heaps this small do not measure an angle: give the stored runs angles and judge them again
+    for k, vals in (("r", (20.0, 21.0)), ("r_half", (20.5, 21.5))):
+        for x, v in zip(res["runs"][k], vals):
+            x["heap"]["mean_deg"] = v
+    path.write_text(json.dumps(res))
+    assert main(["--reanalyse", str(path)]) in (0, 1)
+    res = json.loads(path.read_text())
+    ctx = Context(quick=True, fig_dir=tmp_path, work_dir=tmp_path, options={"coarse_graining_json": str(path)},
+                  log=lambda s: None)
+    got = coarse_graining(ctx)
+    grains, metres = got["convergence.coarse_graining_repose_grains"], got["convergence.coarse_graining_repose"]
+    lo, hi = res["quantities"]["repose_deg"]["diff_ci95"]
+    assert grains.value == pytest.approx(max(abs(lo), abs(hi))) and grains.run["sizes"]["heap"] == "diameters"
+    assert isinstance(metres, RuntimeError) and "held in metres" in str(metres)
+    # a study written before --heap existed (no sizes.heap) was a heap held in metres
+    del res["sizes"]["heap"]
+    path.write_text(json.dumps(res))
+    got = coarse_graining(ctx)
+    assert got["convergence.coarse_graining_repose"].value == pytest.approx(grains.value)
+    assert isinstance(got["convergence.coarse_graining_repose_grains"], RuntimeError)
+
+
 @pytest.mark.parametrize("args, key", [
     (["--replicates", "1"], "replicates"),
     (["--size", "huge"], "size"),
@@ -281,6 +320,7 @@ def test_cli_pour_in_metres_keeps_the_outlet(taichi_runtime, tmp_path):
     (["--heap-discs", "5"], "heap_discs"),
     (["--box-diameters", "2", "30"], "box_diameters"),
     (["--pour", "furlongs"], "pour"),
+    (["--heap", "acres"], "heap"),
     (["--replicates-r", "1"], "replicates_r"),
 ])
 def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, key):

@@ -337,6 +337,12 @@ convergence.coarse_graining_repose:
   value: 2.0
   unit: deg
   why_tolerance: "issue 18: 2 deg; the whole interval must lie inside it (the two shown to agree)"
+convergence.coarse_graining_repose_grains:
+  source: "issue 18, Must show (Coarse-graining): the same angle of repose within 2 deg at r and r/2, here of heaps of the same size in grains (the same discs at both radii, poured in diameters of each radius: python -m coupling.studies.coarse_graining --heap diameters), as the shear box is held in diameters; a heap's angle rises with its height in grains (docs/RESOLUTION.md, section 6), which the fixed-metres case above mixes in; measured: the bound of the 95 % Welch interval of the difference"
+  compare: upper_bound
+  value: 2.0
+  unit: deg
+  why_tolerance: "issue 18: 2 deg; the whole interval must lie inside it"
 convergence.coarse_graining_friction_angle:
   source: "issue 18, Must show (Coarse-graining): the same shear-box peak friction angle within 2 deg at r and r/2 (python -m coupling.studies.coarse_graining); measured: the bound of the 95 % Welch interval of the difference"
   compare: upper_bound

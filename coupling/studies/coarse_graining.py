@@ -1,6 +1,6 @@
 """``python -m coupling.studies.coarse_graining MATERIAL [--out DIR] [--size tiny|quick]
 [--replicates N] [--replicates-r M] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]
-[--heap-discs N] [--pour diameters|metres]``,
+[--heap-discs N] [--heap metres|diameters] [--pour diameters|metres]``,
 or ``python -m coupling.studies.coarse_graining --reanalyse DIR/coarse_graining.json`` (judge a finished
 study again from its stored runs and redraw its figure):
 does the bulk response of a material stay the same when its discs are halved by the coarse-graining
@@ -20,8 +20,13 @@ interval of the difference for the least cost (Neyman allocation, n_i ~ s_i / sq
 Quantities (one value per replicate and radius):
 
 1. ``repose_deg``: poured heap (:func:`coupling.studies.calibration.repose.poured_heap`), mean of the
-   two flank fits.  The heap's PHYSICAL size is fixed: at r / 2 it has (r / r_2)^2 = 4 times the
-   discs, so that its height and the gravity stresses in it are those of the heap at r.  The pour
+   two flank fits.  By default (``--heap metres``) the heap's PHYSICAL size is fixed: at r / 2 it has
+   (r / r_2)^2 = 4 times the discs, so that its height and the gravity stresses in it are those of the
+   heap at r.  With ``--heap diameters`` it is fixed in grains instead: the same number of discs at
+   both radii, half as high in metres at r / 2, as the shear box below is held in diameters.  A
+   heap's angle rises with its height in diameters at these sizes (docs/RESOLUTION.md, section 6:
+   +1.7 deg from 10 to 19 diameters), so the fixed-metres heap compares two heap sizes in grains as
+   well as two radii; the fixed-grains heap isolates the contact law's scaling.  The pour
    (``--pour``, :data:`POURS`) is by default the calibration's own, in diameters of each radius
    (outlet 8 d, drop 3 d): a slow feed whose avalanches are a few grains thick at both radii.  With
    ``--pour metres`` the outlet and drop are the same in metres (16 and 6 diameters at r / 2): then the
@@ -108,7 +113,8 @@ TOLERANCES = {
     "floor_pressure_Pa": (None, None),
 }
 DEFINITIONS = {
-    "repose_deg": "poured heap of fixed physical size (4x the discs at r/2), mean of both flank fits [deg]",
+    "repose_deg": "poured heap, mean of both flank fits; of fixed physical size (4x the discs at r/2) or, with "
+                  "sizes.heap = diameters, of the same discs at both radii [deg]",
     "friction_angle_deg": "peak Mohr-Coulomb angle of the direct shear box at tests.normal_stresses_Pa [deg]",
     "friction_angle_origin_deg": "peak Mohr-Coulomb angle of the same boxes, the line through the origin (c = 0) [deg]",
     "cohesion_Pa": "intercept of the peak Mohr-Coulomb line of the shear box [Pa]",
@@ -187,6 +193,8 @@ def box_bed(mat, *, width_m: float, height_m: float, seed: int, window_s: float,
 OUTLET_D, DROP_D = 8.0, 3.0      # poured_heap's defaults, in mean diameters of the radius r
 # the hopper's outlet and drop held in diameters of each radius (default), or in metres of r's
 POURS = ("diameters", "metres")
+# the heap held in metres (4x the discs at r / 2; default) or in diameters (the same discs at both radii)
+HEAPS = ("metres", "diameters")
 
 
 def heap(mat, *, n_discs: int, seed: int, scale: float = 1.0) -> dict:
@@ -344,15 +352,19 @@ TESTS = ("repose", "shear", "box")
 
 def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, replicates_r: int | None = None,
               cohesion_exponent=None,
-              tests=TESTS, box_d=None, heap_discs=None, pour: str = "diameters", log=print) -> dict:
+              tests=TESTS, box_d=None, heap_discs=None, pour: str = "diameters", heap_size: str = "metres",
+              log=print) -> dict:
     """Measure every quantity at r and r / 2 on ``replicates`` seeds, write the JSON and figure;
     ``tests`` picks some of :data:`TESTS` (the others' quantities are reported as not run), ``box_d``
-    replaces the size's box bed (width, height) in mean diameters of r, ``pour`` is one of :data:`POURS`."""
+    replaces the size's box bed (width, height) in mean diameters of r, ``pour`` is one of :data:`POURS`
+    and ``heap_size`` one of :data:`HEAPS`."""
     validate_args(size, replicates, 1)
     n_r = replicates if replicates_r is None else replicates_r
     validate_args(size, n_r, 1)
     if pour not in POURS:
         raise ConfigError([f"pour: {pour!r} (allowed: {', '.join(POURS)})"])
+    if heap_size not in HEAPS:
+        raise ConfigError([f"heap: {heap_size!r} (allowed: {', '.join(HEAPS)})"])
     cfg = dict(SIZES[size])
     if box_d is not None:
         cfg["box_d"] = tuple(float(x) for x in box_d)
@@ -370,7 +382,8 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
             if seed > (n_r if key == "r" else replicates):
                 continue
             rr = m.bed.radius_m
-            n_heap = int(round(cfg["heap_discs"] * (r / rr) ** 2))
+            # the heap's discs: (r / r_i)^2 times r's for a heap fixed in metres, r's for one fixed in diameters
+            n_heap = int(round(cfg["heap_discs"] * ((r / rr) ** 2 if heap_size == "metres" else 1.0)))
             tag = f"coarse_graining: {key} = {rr:g} m, seed {seed}"
             h = dict(skipped) if "repose" not in tests else _attempt(
                 log, tag, "heap", lambda: heap(m, n_discs=n_heap, seed=seed,
@@ -405,7 +418,8 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
                  "cohesion_exponent": g.cohesion_exponent,
                  "cohesion_exponent_overridden": cohesion_exponent is not None,
                  "contact_r": m_r.contact_at(), "contact_r_half": m_h.contact_at()},
-        "sizes": {**cfg, "heap_discs_r_half": int(round(cfg["heap_discs"] * 4)), "box_m": [W, H], "pour": pour},
+        "sizes": {**cfg, "heap_discs_r_half": int(round(cfg["heap_discs"] * (4 if heap_size == "metres" else 1))),
+                  "box_m": [W, H], "pour": pour, "heap": heap_size},
         "quantities": quantities, "pass": judged, "all_pass": bool(all(judged.values()) and not failed),
         "failed_runs": failed,
         "runs": runs, "run_wall_s": wall, "wall_s": time.perf_counter() - t_all,
@@ -533,7 +547,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--box-diameters", type=float, nargs=2, metavar=("W", "H"), default=None,
                    help="box bed width and height in mean diameters of r (default the size's)")
     p.add_argument("--heap-discs", type=int, default=None,
-                   help="discs of the poured heap at r (4x at r/2; default the size's)")
+                   help="discs of the poured heap at r (4x at r/2 with --heap metres; default the size's)")
+    p.add_argument("--heap", default="metres",
+                   help="the heap held in metres (default: 4x the discs at r/2) or in diameters (the same discs)")
     p.add_argument("--pour", default="diameters",
                    help="the hopper's outlet and drop held in diameters of each radius (default) or in metres")
     a = p.parse_args(argv)
@@ -564,6 +580,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError([f"box_diameters: {a.box_diameters} (allowed: each in [4, 400] diameters)"])
         if a.pour not in POURS:
             raise ConfigError([f"pour: {a.pour!r} (allowed: {', '.join(POURS)})"])
+        if a.heap not in HEAPS:
+            raise ConfigError([f"heap: {a.heap!r} (allowed: {', '.join(HEAPS)})"])
         validate_args(a.size, a.replicates, a.threads)
         if a.replicates_r is not None and (a.replicates_r < 2):
             raise ConfigError([f"replicates_r: {a.replicates_r} is too few for a spread (allowed: an integer >= 2)"])
@@ -580,7 +598,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         res = run_study(mat, out, size=a.size, replicates=a.replicates, replicates_r=a.replicates_r,
                         cohesion_exponent=a.cohesion_exponent,
-                        tests=tests, box_d=a.box_diameters, heap_discs=a.heap_discs, pour=a.pour)
+                        tests=tests, box_d=a.box_diameters, heap_discs=a.heap_discs, pour=a.pour,
+                        heap_size=a.heap)
     except (RuntimeError, td.DEMError) as exc:
         print(f"{p.prog}: a run failed: {exc}", file=sys.stderr)
         return 1

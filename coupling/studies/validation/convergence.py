@@ -241,15 +241,20 @@ def ensemble_table(res: dict) -> str:
     return "\n".join(rows)
 
 
-COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg"),
-                   ("convergence.coarse_graining_friction_angle", "friction_angle_deg", "deg"),
-                   ("convergence.coarse_graining_friction_angle_origin", "friction_angle_origin_deg", "deg"),
-                   ("convergence.coarse_graining_wall_pressure", "lateral_pressure_Pa", "rel"),
-                   ("convergence.coarse_graining_bulk_density", "bulk_density_kg_m3", "rel"))
+# (case, quantity, kind, heap): the repose cases read the studies whose heap was held in metres
+# (sizes.heap "metres", or absent in the files written before the option) or in diameters
+COARSE_GRAINING = (("convergence.coarse_graining_repose", "repose_deg", "deg", "metres"),
+                   ("convergence.coarse_graining_repose_grains", "repose_deg", "deg", "diameters"),
+                   ("convergence.coarse_graining_friction_angle", "friction_angle_deg", "deg", None),
+                   ("convergence.coarse_graining_friction_angle_origin", "friction_angle_origin_deg", "deg", None),
+                   ("convergence.coarse_graining_wall_pressure", "lateral_pressure_Pa", "rel", None),
+                   ("convergence.coarse_graining_bulk_density", "bulk_density_kg_m3", "rel", None))
 
 
 @case_group("convergence", [
     ("convergence.coarse_graining_repose", "One material at r and r/2 by its coarse-graining rule: angle of repose"),
+    ("convergence.coarse_graining_repose_grains",
+     "One material at r and r/2: angle of repose of heaps of the same size in grains"),
     ("convergence.coarse_graining_friction_angle", "One material at r and r/2: shear-box peak friction angle"),
     ("convergence.coarse_graining_friction_angle_origin",
      "One material at r and r/2: shear-box peak friction angle, line through the origin (c = 0)"),
@@ -273,10 +278,12 @@ def coarse_graining(ctx: Context) -> dict[str, Measured]:
                                 "dry_sand.yaml` or pass --coarse-graining-json")
     docs = [(p, json.loads(p.read_text())) for p in paths]
     out = {}
-    for cid, q, kind in COARSE_GRAINING:
-        found = [(p, d) for p, d in docs if d["quantities"].get(q, {}).get("pass") is not None]
+    for cid, q, kind, heap in COARSE_GRAINING:
+        found = [(p, d) for p, d in docs if d["quantities"].get(q, {}).get("pass") is not None
+                 and (heap is None or d["sizes"].get("heap", "metres") == heap)]
         if not found:
-            out[cid] = RuntimeError(f"not measured: no {q} in {', '.join(p.name for p in paths)}")
+            held = "" if heap is None else f" of a heap held in {heap}"
+            out[cid] = RuntimeError(f"not measured: no {q}{held} in {', '.join(p.name for p in paths)}")
             continue
         p, d = found[-1]
         v = d["quantities"][q]
@@ -288,7 +295,7 @@ def coarse_graining(ctx: Context) -> dict[str, Measured]:
         bound = max(abs(lo), abs(hi)) / scale
         run = {"source": repo_relative(p),
                "material": d["material"], "size": d["size"], "radii_m": [d["radius_m"]["r"], d["radius_m"]["r_half"]],
-               "replicates": d["replicates"], "sizes": {k: d["sizes"].get(k) for k in ("box_d", "box_m", "heap_discs")},
+               "replicates": d["replicates"], "sizes": {k: d["sizes"].get(k) for k in ("box_d", "box_m", "heap_discs", "heap", "pour")},
                "mean_r": v["r"]["mean"], "mean_r_half": v["r_half"]["mean"], "ci95_r": v["r"]["ci95"],
                "ci95_r_half": v["r_half"]["ci95"], "diff": v["diff"], "diff_ci95": [lo, hi], "welch_p": v["p"]}
         unit = "deg" if kind == "deg" else "of the mean at r"
