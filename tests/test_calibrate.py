@@ -308,8 +308,29 @@ def test_library_materials_load_with_cited_targets(name):
             # = target / phi_2D of the new box, and cohesion_N scaled with it (the heap's Bond number)
             assert m.contact.cohesion_N * chosen["solid_density_kg_m3"] == pytest.approx(
                 chosen["cohesion_N"] * m.contact.solid_density_kg_m3, rel=1e-12)
+        if cal["friction_angle_origin_deg"] is not None:     # measured by a re-verification that records it
+            assert cal["friction_angle_origin_deg"] == pytest.approx(
+                res["measured"]["friction_angle_origin_deg"]["mean"], rel=1e-5)
     assert load_material(ROOT / "configs" / "materials" / f"{name}.yaml") == m
     assert m.targets.cohesion_Pa.value > 0 or m.contact.cohesion_N == 0 or name == "dry_sand"
+
+
+def test_the_mckyes_reference_takes_the_line_through_the_origin_only_without_cohesive_contacts():
+    """cutting_material.strength_of: c = 0 and the peak line through the origin for a material whose
+    contacts pull on nothing; the free line's phi and c (a negative intercept as 0) where they do, or
+    where the origin's angle was not measured."""
+    from coupling.core.material import replace_section, with_contact
+    from coupling.studies.validation.cutting_material import strength_of
+
+    m = replace_section(load_material("dry_sand"), "calibrated", friction_angle_deg=26.0, cohesion_Pa=700.0,
+                        friction_angle_origin_deg=29.0)
+    assert m.contact.cohesion_N == 0.0 and m.contact.bond_strength_N == 0.0
+    assert strength_of(m)[:2] == (29.0, 0.0)
+    assert strength_of(with_contact(m, cohesion_N=5.0))[:2] == (26.0, 700.0)
+    assert strength_of(with_contact(m, bond_strength_N=50.0))[:2] == (26.0, 700.0)
+    assert strength_of(replace_section(m, "calibrated", friction_angle_origin_deg=None))[:2] == (26.0, 700.0)
+    neg = replace_section(with_contact(m, cohesion_N=5.0), "calibrated", cohesion_Pa=-300.0)
+    assert strength_of(neg)[:2] == (26.0, 0.0)
 
 
 def _bad(tmp_path, change):
@@ -386,6 +407,10 @@ def test_calibrate_cli_tiny_material_writes_all_keys(taichi_runtime, tmp_path):
     sh = res["tests"]["shear"]
     assert len(sh["runs"]) == 3 and all(r["inertial_number"] > 0 and r["n_discs"] > 50 for r in sh["runs"])
     assert "friction_angle_se_deg" in sh["peak"] and "cohesion_se_Pa" in sh["residual"]
+    # the peaks' line through the origin: tan(phi_0) = sum(sigma tau) / sum(sigma^2), least squares
+    sig, tau = np.asarray(sh["peak"]["sigma_Pa"]), np.asarray(sh["peak"]["tau_Pa"])
+    assert res["friction_angle_origin_deg"] == pytest.approx(
+        math.degrees(math.atan((sig @ tau) / (sig @ sig))), rel=1e-12)
     assert sh["quasi_static"] is False and sh["inertial_number_max"] > 5e-3      # tiny shears at I = 1e-2
     for f in ("repose.png", "shear.png", "compression.png", "density.png", "repose.json", "shear.json",
               "compression.json"):

@@ -560,7 +560,7 @@ calibration.blasted_overburden_clumps_bulk_density:
   unit: "-"
   why_tolerance: "issue 15's tolerance; measured: |verified mean - target| / target"
 cutting.mckyes_material_depth1: &mckyes_material
-  source: "McKyes fundamental earthmoving equation F = w (gamma d^2 N_gamma + c d N_c + q d N_q) (McKyes 1985, Soil Cutting and Tillage, ch. 4; Reece 1964) with phi and c measured by the calibrated material's own shear box (configs/materials/dry_sand.yaml, calibrated; python -m coupling.calibrate dry_sand --search), c_a = 0, surcharge q measured ahead of the blade, beta = 90 deg, delta = atan(wall_friction); mech.mckyes_cutting_force"
+  source: "McKyes fundamental earthmoving equation F = w (gamma d^2 N_gamma + c d N_c + q d N_q) (McKyes 1985, Soil Cutting and Tillage, ch. 4; Reece 1964) with phi and c measured by the calibrated material's own shear box (configs/materials/dry_sand.yaml, calibrated; python -m coupling.calibrate dry_sand --verify): its contacts carry no cohesion, so the box's peak line through the origin (friction_angle_origin_deg, c = 0; the free line's intercept is the envelope's curvature, Bolton 1986; coupling.studies.validation.cutting_material.strength_of), c_a = 0, surcharge q measured ahead of the blade, beta = 90 deg, delta = atan(wall_friction); mech.mckyes_cutting_force"
   compare: value
   rel_tol: 0.5
   unit: N/m

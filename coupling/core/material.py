@@ -207,6 +207,8 @@ class CalibratedSection(_Section):
     """Measured values (from calibration.json); null until measured."""
     repose_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
     friction_angle_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
+    # the peak line through the origin (c = 0): the friction angle of a soil without cohesion
+    friction_angle_origin_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
     residual_friction_angle_deg: Optional[float] = Field(None, ge=0.0, le=90.0)
     cohesion_Pa: Optional[float] = None
     bulk_density_kg_m3: Optional[float] = Field(None, gt=0.0)

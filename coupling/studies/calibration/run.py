@@ -194,6 +194,8 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
         "repose_right_deg": _finite(summary["poured_heap"]["right_deg"]),
         "repose_status": [h["status"] for h in rep["poured_heap"]],
         "friction_angle_se_deg": _finite(sh["peak"]["friction_angle_se_deg"]),
+        "friction_angle_origin_deg": _finite(sh["peak"].get("friction_angle_origin_deg", nan)),
+        "friction_angle_origin_se_deg": _finite(sh["peak"].get("friction_angle_origin_se_deg", nan)),
         "residual_friction_angle_se_deg": _finite(sh["residual"]["friction_angle_se_deg"]),
         "cohesion_se_Pa": _finite(sh["peak"]["cohesion_se_Pa"]),
         "residual_cohesion_Pa": _finite(sh["residual"]["cohesion_Pa"]),
@@ -204,6 +206,7 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
         "definitions": {
             "repose_deg": "poured heap, mean of the left and right flank fits (15-85 % of its height)",
             "friction_angle_deg": "peak Mohr-Coulomb angle of the direct shear box",
+            "friction_angle_origin_deg": "the same peaks' line through the origin, tau = sigma tan(phi_0) (c = 0)",
             "residual_friction_angle_deg": "Mohr-Coulomb angle of the means over the last 20 % of travel",
             "cohesion_Pa": "intercept of the peak Mohr-Coulomb line",
             "bulk_density_kg_m3": "2-D bulk density: area fraction x solid density (discs 1 m thick)",

@@ -266,7 +266,9 @@ def _finished(out: Path, mat: MaterialSpec) -> dict | None:
     return res if res.get("material_spec") == mat.model_dump(mode="json") else None
 
 
-MEASURED = TARGET_KEYS + ("area_fraction",)
+# the targets, the area fraction (the density's reset), and the peak line through the origin (c = 0;
+# reported: the friction angle of a soil whose contacts carry no tension, cutting_material's McKyes)
+MEASURED = TARGET_KEYS + ("area_fraction", "friction_angle_origin_deg")
 
 
 def measured_of(cal: dict) -> dict[str, float]:

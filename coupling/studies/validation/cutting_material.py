@@ -6,8 +6,18 @@ at the bed's radius, docs/RESOLUTION.md section 4; disc-wall and disc-blade cont
 ``wall_friction`` and no cohesion).  The McKyes reference takes phi and c from the material's
 ``calibrated`` section, i.e. the shear box of ``python -m coupling.calibrate dry_sand --search`` on
 its verification beds, never from this cut; delta = atan(wall_friction); gamma from the settled
-bed's packing; the surcharge ahead of the blade as in case 4.  A negative cohesion intercept (the
-shear box's scatter about c = 0) is taken as 0.  Reported: the DEM force over McKyes at three depths.
+bed's packing; the surcharge ahead of the blade as in case 4.  Reported: the DEM force over McKyes at
+three depths.
+
+Which phi and c (:func:`strength_of`): a material whose contacts pull on nothing (``cohesion_N`` and
+``bond_strength_N`` zero) has no strength at zero normal stress, so its envelope passes through the
+origin.  Its shear box's free line over 5-20 kPa has an intercept all the same (dry_sand: 721 Pa,
+95 % interval 455-988 Pa on 4 beds), the curvature of a granular peak envelope, whose dilatancy falls
+as the stress rises (Bolton 1986, Geotechnique 36, 65), and not a cohesion the bed has at the cut's
+1-2 kPa.  For such a material the reference is the same shear box's line through the origin
+(``calibrated.friction_angle_origin_deg``, c = 0), as a clean sand is reported with c' = 0 (Das 2010).
+A material with cohesive contacts takes the free line's phi and c; a negative intercept (its scatter
+about 0) is taken as 0.  The other reading is reported beside each ratio.
 """
 from __future__ import annotations
 
@@ -87,6 +97,16 @@ CASES = [(f"cutting.mckyes_material_depth{i + 1}",
          for i in range(3)]
 
 
+def strength_of(spec) -> tuple[float, float, str]:
+    """(phi [deg], c [Pa], which) of the McKyes reference for a library material (module docstring):
+    the calibrated line through the origin with c = 0 where the contact law has neither cohesion nor
+    bonds and that angle was measured, the calibrated free line's phi and max(c, 0) otherwise."""
+    cal, con = spec.calibrated, spec.contact
+    if con.cohesion_N == 0.0 and con.bond_strength_N == 0.0 and cal.friction_angle_origin_deg is not None:
+        return float(cal.friction_angle_origin_deg), 0.0, "line through the origin (no cohesive contacts)"
+    return float(cal.friction_angle_deg), max(float(cal.cohesion_Pa or 0.0), 0.0), "free line"
+
+
 @case_group("cutting", CASES)
 def blade_in_material(ctx: Context) -> dict[str, Measured]:
     from coupling.core.material import load_material
@@ -101,8 +121,9 @@ def blade_in_material(ctx: Context) -> dict[str, Measured]:
     mat = SpecMaterial(spec, sz["r_mean_m"])
     bed = settled_bed(ctx, radius_m=sz["r_mean_m"], length_m=sz["length_m"], fill_height_m=sz["fill_height_m"],
                       material=mat, spread=spec.bed.radius_spread)
-    phi = math.radians(cal.friction_angle_deg)
-    c = max(float(cal.cohesion_Pa or 0.0), 0.0)
+    phi_deg, c, which = strength_of(spec)
+    phi = math.radians(phi_deg)
+    phi_free, c_free = math.radians(cal.friction_angle_deg), max(float(cal.cohesion_Pa or 0.0), 0.0)
     delta = math.atan(mat.wall_friction)
     gamma = bed["bulk_density_kg_m3"] * G
     out = {}
@@ -114,25 +135,34 @@ def blade_in_material(ctx: Context) -> dict[str, Measured]:
         f = float(np.mean(r["force"][sel]))
         q = r["surcharge"][sel]
         fm = float(np.mean([mckyes_horizontal(d, phi, delta, gamma, c, qq) for qq in q]))
-        f_c0 = float(np.mean([mckyes_horizontal(d, phi, delta, gamma, 0.0, qq) for qq in q]))
+        # the other reading of the same shear box: the free line (phi, c) where the reference is the
+        # origin's, and its phi with c = 0 where the reference is the free line
+        f_alt = float(np.mean([mckyes_horizontal(d, phi_free, delta, gamma, c_free if c == 0.0 else 0.0, qq)
+                               for qq in q]))
+        alt = (f"free line phi {cal.friction_angle_deg:.1f} deg, c {c_free:.0f} Pa" if c == 0.0
+               else f"phi {phi_deg:.1f} deg, c = 0")
         run = {"material": MATERIAL, "depth_m": d, "depth_in_diameters": d / (2 * bed["r_mean_m"]),
-               "r_mean_m": bed["r_mean_m"], "n_discs": bed["n_discs"], "phi_deg": cal.friction_angle_deg,
-               "cohesion_Pa": c, "cohesion_measured_Pa": cal.cohesion_Pa, "delta_deg": math.degrees(delta),
+               "r_mean_m": bed["r_mean_m"], "n_discs": bed["n_discs"], "phi_deg": phi_deg,
+               "cohesion_Pa": c, "strength_line": which, "phi_free_deg": cal.friction_angle_deg,
+               "cohesion_measured_Pa": cal.cohesion_Pa, "phi_origin_deg": cal.friction_angle_origin_deg,
+               "delta_deg": math.degrees(delta),
                "gamma_N_m3": gamma, "surcharge_Pa": float(np.mean(q)), "ratio_dem_over_mckyes": f / fm,
-               "mckyes_c0_N_m": f_c0, "friction": mat.friction, "rolling_friction": mat.rolling_friction,
+               "mckyes_other_reading_N_m": f_alt, "ratio_other_reading": f / f_alt,
+               "friction": mat.friction, "rolling_friction": mat.rolling_friction,
                "measured_by": cal.measured_by}
         out[f"cutting.mckyes_material_depth{i + 1}"] = Measured(
             f, run, reference_value=fm,
-            note=f"phi = {cal.friction_angle_deg:.1f} deg and c = {c:.0f} Pa from the material's calibrated "
-                 f"shear box (measured c {cal.cohesion_Pa:.0f} Pa), not from this cut; DEM / McKyes = {f / fm:.2f} "
-                 f"(with c = 0: {f / f_c0:.2f}); depth {d / (2 * bed['r_mean_m']):.1f} diameters.")
+            note=f"phi = {phi_deg:.1f} deg and c = {c:.0f} Pa from the material's calibrated shear box "
+                 f"({which}), not from this cut; DEM / McKyes = {f / fm:.2f} (the {alt}: {f / f_alt:.2f}); "
+                 f"depth {d / (2 * bed['r_mean_m']):.1f} diameters.")
         ax[0, 0].plot(r["travel"], r["force"], lw=0.8, label=f"d = {d:.2f} m: DEM / McKyes {f / fm:.2f}")
         col = ax[0, 0].lines[-1].get_color()
         ax[0, 0].plot(r["travel"], [mckyes_horizontal(d, phi, delta, gamma, c, qq) for qq in r["surcharge"]],
                       ls="--", lw=1.0, color=col)
     ax[0, 0].set_xlabel("blade travel [m]")
     ax[0, 0].set_ylabel("horizontal force [N per m width]")
-    ax[0, 0].set_title(f"Blade in calibrated {MATERIAL} (dashed: McKyes, measured phi and c)")
+    ax[0, 0].set_title(f"Blade in calibrated {MATERIAL} (dashed: McKyes, phi {phi_deg:.1f} deg, c {c:.0f} Pa: "
+                       f"{which})", fontsize=9)
     ax[0, 0].legend(fontsize=8)
     p = plotting.save(fig, ctx.fig_dir / "cutting_material.png")
     for m in out.values():
