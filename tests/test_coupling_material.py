@@ -227,7 +227,11 @@ def test_the_calibrated_soil_bench_is_the_bench_on_its_material():
     assert cfg.bed.material == "common_earth_clumps"
     for sec in ("schedule", "mechanism", "run", "coupling"):
         mine, theirs = getattr(cfg, sec).model_dump(), getattr(bench, sec).model_dump()
-        assert {k: v for k, v in mine.items() if k != "name"} == {k: v for k, v in theirs.items() if k != "name"}, sec
+        # the run digs on for longer: the cemented earth bites shallower, and the cut reaches the
+        # resolution rule's depth (15 diameters, coupling.core.resolution_rule) after the bench's 2.5 s
+        skip = ("name", "duration_s")
+        assert {k: v for k, v in mine.items() if k not in skip} == {k: v for k, v in theirs.items() if k not in skip}, sec
+    assert cfg.run.duration_s > bench.run.duration_s
     for k in ("disc_radius_m", "length_m", "depth_m", "behind_teeth_m", "surface_gap_m", "headroom_m"):
         assert getattr(cfg.bed, k) == getattr(bench.bed, k), k
     mat = load_material("common_earth_clumps")

@@ -30,6 +30,7 @@ targets:
 calibrated:                       # the means of python -m coupling.calibrate dry_sand --verify (verify.json): the material as it stands
   repose_deg: 24.499164998751404   # mean of 4 beds
   friction_angle_deg: 26.665955233516808   # mean of 4 beds
+  friction_angle_origin_deg: 28.81934548555708   # mean of 4 beds (the peaks' line through the origin, c = 0)
   residual_friction_angle_deg: 25.529937709793042   # mean of 4 beds
   cohesion_Pa: 721.4041779740401   # mean of 4 beds
   bulk_density_kg_m3: 1505.8609995092927   # mean of 4 beds
