@@ -58,7 +58,9 @@ FAMILY_NOTES = {
                "disc radius; the blade force is averaged over a travel of 1.5 d to 3.5 d. "
                "`cutting.mckyes_material_depth*`: the same blade in the calibrated library dry sand "
                "(configs/materials/dry_sand.yaml at r = 5 mm by its coarse-graining rule), against McKyes "
-               "with the phi and c of the material's own shear box (its `calibrated` section), not of this cut.",
+               "with the phi and c of the material's own shear box (its `calibrated` section), not of this cut: "
+               "its contacts carry no cohesion, so the box's peak line through the origin (c = 0; the free "
+               "line's intercept over 5-20 kPa is the envelope's curvature, not a strength at the cut's 1-2 kPa).",
     "convergence": "The blade cut of case 4 in a smaller box as the disc radius halves, the bench cut "
                    "of `python -m coupling.scaling` from its scaling.csv, and the bench cut over replicate "
                    "ensembles at three or more radii from `python -m coupling.converge` (converge.json: "

@@ -103,7 +103,7 @@ def strength_of(spec) -> tuple[float, float, str]:
     bonds and that angle was measured, the calibrated free line's phi and max(c, 0) otherwise."""
     cal, con = spec.calibrated, spec.contact
     if con.cohesion_N == 0.0 and con.bond_strength_N == 0.0 and cal.friction_angle_origin_deg is not None:
-        return float(cal.friction_angle_origin_deg), 0.0, "line through the origin (no cohesive contacts)"
+        return float(cal.friction_angle_origin_deg), 0.0, "line through the origin; no cohesive contacts"
     return float(cal.friction_angle_deg), max(float(cal.cohesion_Pa or 0.0), 0.0), "free line"
 
 
