@@ -10,7 +10,8 @@
 # It is not the acceptance bench: the bench's convergence case (docs/VALIDATION.md) is measured on
 # configs/bench.yaml. Measured cost and headline figures: docs/COUPLING.md, "A dig on a calibrated soil".
 run:
-  duration_s: 2.5
+  duration_s: 3.5                    # 1 s past the bench's 2.5: this bank bites shallower, and by 3.5 s the cut
+                                     # is ~17 disc diameters deep, past the resolution rule's 15 (docs/RESOLUTION.md)
   output_interval_s: 0.02
   seed: 7
 mechanism:
