@@ -66,7 +66,8 @@ FAMILY_NOTES = {
                    "ensembles at three or more radii from `python -m coupling.converge` (converge.json: "
                    "means with t intervals, Welch's test of the finest two, Richardson where monotone). "
                    "`convergence.coarse_graining_*`: one material at r and r/2 by its coarse-graining rule "
-                   "(`python -m coupling.studies.coarse_graining`, docs/RESOLUTION.md section 6).",
+                   "(`python -m coupling.studies.coarse_graining`, docs/RESOLUTION.md section 6); its repose twice, of "
+                   "heaps held in metres (4x the discs at r/2) and of heaps held in grains (`--heap diameters`).",
     "coupled": "The coupled run `python -m coupling.run` (configs/smoke_carry.yaml with --quick, "
                "configs/bench_carry.yaml otherwise, or --coupled-run DIR), checked from its timeseries.csv and "
                "summary.json: the bench cut, then the operating schedule (config section `schedule`) hauls the "
