@@ -4,8 +4,8 @@ material's measured phi and c (issue 15, Must show).
 The bed is ``configs/materials/dry_sand.yaml`` (its calibrated contact law, by the coarse-graining rule
 at the bed's radius, docs/RESOLUTION.md section 4; disc-wall and disc-blade contacts take its
 ``wall_friction`` and no cohesion).  The McKyes reference takes phi and c from the material's
-``calibrated`` section, i.e. the shear box of ``python -m coupling.calibrate dry_sand --search`` on
-its verification beds, never from this cut; delta = atan(wall_friction); gamma from the settled
+``calibrated`` section, i.e. the shear box of ``python -m coupling.calibrate dry_sand --verify`` (or
+of its search) on its verification beds, never from this cut; delta = atan(wall_friction); gamma from the settled
 bed's packing; the surcharge ahead of the blade as in case 4.  Reported: the DEM force over McKyes at
 three depths.
 
