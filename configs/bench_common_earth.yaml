@@ -6,7 +6,9 @@
 # beds this soil reposes at 32.7 deg, its shear box gives a 28.1 deg peak angle and a 6.3 kPa intercept,
 # and its density box packs at 1706 kg/m^3, as this bed does (docs/CALIBRATION.md, "Bulk density");
 # the bench's own soil reposes at 18.5 deg. The bed is filled by mass at that density and settles to
-# its depth in one fill; two beds (--replicates 2): mean cutting resistance 83 kN, peak drag 294 kN.
+# its depth in one fill. The dig runs 1 s longer than the bench's: by 2.5 s this bank is cut 11.5 disc
+# diameters deep, by 3.5 s 17.6-18.0, past the resolution rule's 15. Two beds (--replicates 2): mean
+# cutting resistance 91 kN, peak drag 294 kN, payload 4.5 t.
 # It is not the acceptance bench: the bench's convergence case (docs/VALIDATION.md) is measured on
 # configs/bench.yaml. Measured cost and headline figures: docs/COUPLING.md, "A dig on a calibrated soil".
 run:
