@@ -161,8 +161,8 @@ def blade_in_material(ctx: Context) -> dict[str, Measured]:
                       ls="--", lw=1.0, color=col)
     ax[0, 0].set_xlabel("blade travel [m]")
     ax[0, 0].set_ylabel("horizontal force [N per m width]")
-    ax[0, 0].set_title(f"Blade in calibrated {MATERIAL} (dashed: McKyes, phi {phi_deg:.1f} deg, c {c:.0f} Pa: "
-                       f"{which})", fontsize=9)
+    ax[0, 0].set_title(f"Blade in calibrated {MATERIAL}; dashed: McKyes, phi {phi_deg:.1f} deg, c {c:.0f} Pa\n"
+                       f"({which})", fontsize=9)
     ax[0, 0].legend(fontsize=8)
     p = plotting.save(fig, ctx.fig_dir / "cutting_material.png")
     for m in out.values():
