@@ -9,7 +9,8 @@
 # as it stands on 12 beds (--verify; 6 in the eighteenth session, 6 more in the nineteenth): the repose
 # (36.3 deg, interval 32.6-40.1; the beds scatter by 5.9 deg), the residual angle (32.6), the cohesion
 # intercept (1.1 kPa) and the bulk density (1802 kg/m^3) meet their targets; the peak friction angle
-# (36.7 deg, interval 34.5-38.8) misses its 34 +- 2 by 0.7 deg; the stiffness is 45x short.
+# (36.7 deg, interval 34.5-38.8) misses its 34 +- 2 by 0.7 deg; the stiffness (0.83 MPa on the struck-off
+# specimen, twentieth session) is 29x short. Friction 0.40 and 0.50 moved no angle beyond the beds' scatter.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:
@@ -41,10 +42,11 @@ targets:
 calibrated:                       # the means of python -m coupling.calibrate moist_sand_clumps --verify (verify.json): the material as it stands
   repose_deg: 36.344874373597364   # mean of 12 beds
   friction_angle_deg: 36.67309734233169   # mean of 12 beds
+  friction_angle_origin_deg: 39.35721962810457   # mean of 12 beds (the peaks' line through the origin, c = 0)
   residual_friction_angle_deg: 32.614527761078016   # mean of 12 beds
   cohesion_Pa: 1136.3110056841651   # mean of 12 beds
   bulk_density_kg_m3: 1802.2729553404333   # mean of 12 beds
-  bulk_stiffness_Pa: 527369.1056850739   # mean of 12 beds
+  bulk_stiffness_Pa: 830837.062687324   # mean of 12 beds
   measured_by: "python -m coupling.calibrate moist_sand_clumps --verify --seeds 1 2 3 4 5 6 7 8 9 10 11 12 (size quick): means over those beds (docs/img/calibration/moist_sand_clumps_verify.json; chosen by its search: moist_sand_clumps_search.json, solid density reset on the free-fall density box)"
 search:                           # python -m coupling.calibrate moist_sand_clumps --search --size quick (docs/CALIBRATION.md)
   parameters: {friction: [0.3, 1.0], rolling_friction: [0.0, 0.3], cohesion_N: [0.0, 40.0]}
