@@ -39,10 +39,11 @@ targets:
 calibrated:                       # the means of python -m coupling.calibrate dry_sand_clumps --verify (verify.json): the material as it stands
   repose_deg: 27.855753717170035   # mean of 12 beds
   friction_angle_deg: 36.61729041126065   # mean of 12 beds
+  friction_angle_origin_deg: 39.79801152414458   # mean of 12 beds (the peaks' line through the origin, c = 0)
   residual_friction_angle_deg: 28.89249736813043   # mean of 12 beds
   cohesion_Pa: 1275.7732255734911   # mean of 12 beds
   bulk_density_kg_m3: 1521.450275603912   # mean of 12 beds
-  bulk_stiffness_Pa: 720644.5152528711   # mean of 12 beds
+  bulk_stiffness_Pa: 930306.8017650315   # mean of 12 beds
   measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 7 8 9 10 11 12 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json, solid density reset on the free-fall density box)"
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
