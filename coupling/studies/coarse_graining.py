@@ -375,6 +375,10 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
     W, H = cfg["box_d"][0] * 2.0 * r, cfg["box_d"][1] * 2.0 * r
     skipped = {"mean_deg": math.nan, "friction_angle_deg": math.nan, "cohesion_Pa": math.nan,
                "wall_s": 0.0, "status": "not run"}
+    def heap_discs(rr: float) -> int:
+        """The heap's discs at radius rr: (r / rr)^2 times r's for a heap held in metres, r's in diameters."""
+        return int(round(cfg["heap_discs"] * ((r / rr) ** 2 if heap_size == "metres" else 1.0)))
+
     t_all = time.perf_counter()
     runs = {"r": [], "r_half": []}
     for seed in range(1, max(replicates, n_r) + 1):
@@ -382,8 +386,7 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
             if seed > (n_r if key == "r" else replicates):
                 continue
             rr = m.bed.radius_m
-            # the heap's discs: (r / r_i)^2 times r's for a heap fixed in metres, r's for one fixed in diameters
-            n_heap = int(round(cfg["heap_discs"] * ((r / rr) ** 2 if heap_size == "metres" else 1.0)))
+            n_heap = heap_discs(rr)
             tag = f"coarse_graining: {key} = {rr:g} m, seed {seed}"
             h = dict(skipped) if "repose" not in tests else _attempt(
                 log, tag, "heap", lambda: heap(m, n_discs=n_heap, seed=seed,
@@ -418,7 +421,7 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
                  "cohesion_exponent": g.cohesion_exponent,
                  "cohesion_exponent_overridden": cohesion_exponent is not None,
                  "contact_r": m_r.contact_at(), "contact_r_half": m_h.contact_at()},
-        "sizes": {**cfg, "heap_discs_r_half": int(round(cfg["heap_discs"] * (4 if heap_size == "metres" else 1))),
+        "sizes": {**cfg, "heap_discs_r_half": heap_discs(m_h.bed.radius_m),
                   "box_m": [W, H], "pour": pour, "heap": heap_size},
         "quantities": quantities, "pass": judged, "all_pass": bool(all(judged.values()) and not failed),
         "failed_runs": failed,

@@ -95,7 +95,8 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
     summary = {"poured_heap": dict(nan_summary), "lifted_cylinder": dict(nan_summary)}
     rep: dict = {"poured_heap": [], "lifted_cylinder": []}
     sh: dict = {"peak": {"friction_angle_deg": nan, "cohesion_Pa": nan, "friction_angle_se_deg": nan,
-                         "cohesion_se_Pa": nan},
+                         "cohesion_se_Pa": nan, "friction_angle_origin_deg": nan,
+                         "friction_angle_origin_se_deg": nan},
                 "residual": {"friction_angle_deg": nan, "cohesion_Pa": nan, "friction_angle_se_deg": nan}}
     dens: dict = {"bulk_density_kg_m3": nan, "area_fraction": nan}
     comp: dict = {"modulus_Pa": nan, "modulus_se_Pa": nan}
@@ -194,8 +195,8 @@ def run_calibration(mat: MaterialSpec, out: Path, size: str = "quick", log=print
         "repose_right_deg": _finite(summary["poured_heap"]["right_deg"]),
         "repose_status": [h["status"] for h in rep["poured_heap"]],
         "friction_angle_se_deg": _finite(sh["peak"]["friction_angle_se_deg"]),
-        "friction_angle_origin_deg": _finite(sh["peak"].get("friction_angle_origin_deg", nan)),
-        "friction_angle_origin_se_deg": _finite(sh["peak"].get("friction_angle_origin_se_deg", nan)),
+        "friction_angle_origin_deg": _finite(sh["peak"]["friction_angle_origin_deg"]),
+        "friction_angle_origin_se_deg": _finite(sh["peak"]["friction_angle_origin_se_deg"]),
         "residual_friction_angle_se_deg": _finite(sh["residual"]["friction_angle_se_deg"]),
         "cohesion_se_Pa": _finite(sh["peak"]["cohesion_se_Pa"]),
         "residual_cohesion_Pa": _finite(sh["residual"]["cohesion_Pa"]),
