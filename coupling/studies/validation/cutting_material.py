@@ -97,6 +97,14 @@ CASES = [(f"cutting.mckyes_material_depth{i + 1}",
          for i in range(3)]
 
 
+FREE_LINE = "free line"
+
+
+def _free_line(cal) -> tuple[float, float]:
+    """(phi [deg], c [Pa]) of the calibrated free Mohr-Coulomb line, a negative intercept as 0."""
+    return float(cal.friction_angle_deg), max(float(cal.cohesion_Pa or 0.0), 0.0)
+
+
 def strength_of(spec) -> tuple[float, float, str]:
     """(phi [deg], c [Pa], which) of the McKyes reference for a library material (module docstring):
     the calibrated line through the origin with c = 0 where the contact law has neither cohesion nor
@@ -104,7 +112,7 @@ def strength_of(spec) -> tuple[float, float, str]:
     cal, con = spec.calibrated, spec.contact
     if con.cohesion_N == 0.0 and con.bond_strength_N == 0.0 and cal.friction_angle_origin_deg is not None:
         return float(cal.friction_angle_origin_deg), 0.0, "line through the origin; no cohesive contacts"
-    return float(cal.friction_angle_deg), max(float(cal.cohesion_Pa or 0.0), 0.0), "free line"
+    return (*_free_line(cal), FREE_LINE)
 
 
 @case_group("cutting", CASES)
@@ -123,7 +131,8 @@ def blade_in_material(ctx: Context) -> dict[str, Measured]:
                       material=mat, spread=spec.bed.radius_spread)
     phi_deg, c, which = strength_of(spec)
     phi = math.radians(phi_deg)
-    phi_free, c_free = math.radians(cal.friction_angle_deg), max(float(cal.cohesion_Pa or 0.0), 0.0)
+    phi_free_deg, c_free = _free_line(cal)
+    on_origin = which != FREE_LINE
     delta = math.atan(mat.wall_friction)
     gamma = bed["bulk_density_kg_m3"] * G
     out = {}
@@ -137,9 +146,9 @@ def blade_in_material(ctx: Context) -> dict[str, Measured]:
         fm = float(np.mean([mckyes_horizontal(d, phi, delta, gamma, c, qq) for qq in q]))
         # the other reading of the same shear box: the free line (phi, c) where the reference is the
         # origin's, and its phi with c = 0 where the reference is the free line
-        f_alt = float(np.mean([mckyes_horizontal(d, phi_free, delta, gamma, c_free if c == 0.0 else 0.0, qq)
-                               for qq in q]))
-        alt = (f"free line phi {cal.friction_angle_deg:.1f} deg, c {c_free:.0f} Pa" if c == 0.0
+        f_alt = float(np.mean([mckyes_horizontal(d, math.radians(phi_free_deg), delta, gamma,
+                                                 c_free if on_origin else 0.0, qq) for qq in q]))
+        alt = (f"free line phi {phi_free_deg:.1f} deg, c {c_free:.0f} Pa" if on_origin
                else f"phi {phi_deg:.1f} deg, c = 0")
         run = {"material": MATERIAL, "depth_m": d, "depth_in_diameters": d / (2 * bed["r_mean_m"]),
                "r_mean_m": bed["r_mean_m"], "n_discs": bed["n_discs"], "phi_deg": phi_deg,
