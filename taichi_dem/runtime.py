@@ -8,6 +8,7 @@ field already allocated.
 from __future__ import annotations
 
 import os
+import time
 
 _ARCHS = ("cpu", "cuda", "vulkan", "metal", "opengl", "gpu")
 _PRECISIONS = ("f64", "f32")
@@ -126,8 +127,9 @@ def _pin_cpu_workers() -> None:
         launches = 30
         for _ in range(launches):
             K.touch(a)
-        ti.sync()
-        after = _thread_switches()
+            ti.sync()
+            time.sleep(1e-3)                       # let the workers go back to sleep, so each
+        after = _thread_switches()                 # launch wakes them (a busy machine's spin)
         workers = sorted(t for t, n in after.items()
                          if t != main and n - before.get(t, n) >= launches // 2)
         if len(workers) != len(cpus):

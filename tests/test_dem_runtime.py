@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -49,11 +50,12 @@ def test_each_worker_is_bound_to_its_own_core_and_is_the_one_that_wakes(taichi_r
     # the bound threads are the pool's workers: they sleep and wake once per parallel launch
     a = ti.ndarray(ti.i32, (4096,))
     before = _thread_switches()
-    for _ in range(20):
+    for _ in range(40):
         K.touch(a)
-    ti.sync()
+        ti.sync()
+        time.sleep(2e-3)       # the workers go back to sleep between launches, even on a busy host
     after = _thread_switches()
-    assert all(after[tid] - before[tid] >= 10 for tid, _ in pins)
+    assert all(after[tid] - before[tid] >= 10 for tid, _ in pins), (before, after, pins)
 
 
 @linux_multicore
