@@ -268,6 +268,10 @@ def test_library_names_every_material_file():
     assert sorted(LIBRARY) == sorted(p.stem for p in (ROOT / "configs" / "materials").glob("*.yaml"))
 
 
+# materials whose named parameters were moved off their search's choice and re-verified (--verify)
+REFINED_AFTER_SEARCH = {"dry_sand_clumps": ("rolling_friction",)}
+
+
 @pytest.mark.parametrize("name", LIBRARY)
 def test_library_materials_load_with_cited_targets(name):
     m = load_material(name)
@@ -300,8 +304,13 @@ def test_library_materials_load_with_cited_targets(name):
             assert cal[k] == pytest.approx(res["measured"][k]["mean"], rel=1e-5), k
         chosen = search["chosen"]
         reset = ("solid_density_kg_m3", "cohesion_N") if ver.is_file() else ()
+        # a parameter moved off the search's choice along its response surface, then re-verified as
+        # it stands (docs/CALIBRATION.md, "Twenty-first session"): it must be the verified value
+        refined = REFINED_AFTER_SEARCH.get(name, ()) if ver.is_file() else ()
         for k, x in chosen.items():
-            if k not in reset:
+            if k in refined:
+                assert getattr(m.contact, k) != x and getattr(m.contact, k) == v["chosen"][k], k
+            elif k not in reset:
                 assert getattr(m.contact, k) == x, k      # exactly the parameters the search chose
         if reset:
             # re-verified after the density box's reset (docs/CALIBRATION.md, "Bulk density"): rho_s

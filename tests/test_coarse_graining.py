@@ -254,6 +254,56 @@ def test_reanalyse_rejudges_the_stored_runs(taichi_runtime, tmp_path):
     assert main(["--reanalyse", str(tmp_path / "nope.json")]) == 2
 
 
+def test_first_seed_and_merge_pool_disjoint_beds_and_refuse_the_rest(taichi_runtime, tmp_path, capsys):
+    """--first-seed K runs seeds K.. (a seed's bed is the same bed in either study); --merge pools
+    studies' runs and judges the pool as one ensemble; a seed run twice, or a differing setting,
+    exits 2 naming it and writes nothing."""
+    import numpy as np
+
+    from coupling.studies.coarse_graining import main
+
+    mat = str(ROOT / "configs" / "materials" / "dry_sand.yaml")
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out, first in ((a, 1), (b, 2)):
+        main([mat, "--out", str(out), "--size", "tiny", "--replicates", "2", "--tests", "box",
+              "--first-seed", str(first)])
+    pa, pb = a / "coarse_graining.json", b / "coarse_graining.json"
+    ra, rb = json.loads(pa.read_text()), json.loads(pb.read_text())
+    assert ra["seeds"] == [1, 2] and rb["seeds"] == rb["seeds_r"] == [2, 3]
+    dens = lambda d, key: [x["box"]["bulk_density_kg_m3"] for x in d["runs"][key]]
+    for key in ("r", "r_half"):
+        assert dens(ra, key)[1] == dens(rb, key)[0]          # seed 2 is one bed, whichever study ran it
+        assert dens(rb, key)[0] != dens(rb, key)[1]          # and seed 3 another
+    # seed 2 in both: the beds are not independent draws, refused
+    pooled = tmp_path / "pooled"
+    assert main(["--merge", str(pa), str(pb), "--out", str(pooled)]) == 2
+    assert "merge.runs.r" in capsys.readouterr().err and not pooled.exists()
+    # b without its seed 2 pools with a: seeds 1, 2, 3, judged as one ensemble
+    for key in ("r", "r_half"):
+        rb["runs"][key], rb["run_wall_s"][key] = rb["runs"][key][1:], rb["run_wall_s"][key][1:]
+    rb["material_spec"]["calibrated"]["repose_deg"] += 1.0   # a re-verified record: the runs do not read it
+    pc = tmp_path / "c.json"
+    pc.write_text(json.dumps(rb))
+    rc = main(["--merge", str(pc), str(pa), "--out", str(pooled)])
+    res = json.loads((pooled / "coarse_graining.json").read_text())
+    assert res["seeds"] == res["seeds_r"] == [1, 2, 3] and res["replicates"] == 3 and rc in (0, 1)
+    assert res["merged_from"] == [str(pc), str(pa)]
+    vals = dens(ra, "r_half") + dens(rb, "r_half")
+    q = res["quantities"]["bulk_density_kg_m3"]
+    assert q["r_half"]["values"] == vals and q["r_half"]["mean"] == pytest.approx(np.mean(vals))
+    assert q["r_half"]["std"] == pytest.approx(np.std(vals, ddof=1))
+    assert (pooled / "coarse_graining.png").stat().st_size > 1000
+    # a study of another box does not pool, nor does a merge without --out
+    rb["sizes"]["box_d"] = [12, 10]
+    pd = tmp_path / "d.json"
+    pd.write_text(json.dumps(rb))
+    bad = tmp_path / "bad"
+    assert main(["--merge", str(pa), str(pd), "--out", str(bad)]) == 2
+    assert "merge.sizes" in capsys.readouterr().err and not bad.exists()
+    assert main(["--merge", str(pa), str(pc)]) == 2
+    assert "out: required" in capsys.readouterr().err
+
+
 def test_cli_pour_in_metres_keeps_the_outlet(taichi_runtime, tmp_path):
     """--pour metres: the hopper's outlet width and drop height at r/2 are r's in metres."""
     from coupling.studies.coarse_graining import main
@@ -322,6 +372,7 @@ def test_cli_heap_in_diameters_keeps_the_discs_and_the_repose_cases_read_their_o
     (["--pour", "furlongs"], "pour"),
     (["--heap", "acres"], "heap"),
     (["--replicates-r", "1"], "replicates_r"),
+    (["--first-seed", "0"], "first_seed"),
 ])
 def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, key):
     from coupling.studies.coarse_graining import main

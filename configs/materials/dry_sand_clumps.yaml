@@ -12,6 +12,10 @@
 # --size full the search's parameters gave repose 28.7, peak 32.5 deg, density 1540 before the reset
 # (docs/img/calibration/dry_sand_clumps_full_check.json): calibrate at the size you quote. A coupled
 # bed (bed.material) of this material is made of its clumps.
+# Twenty-first session: rolling friction 0.269 -> 0.20, the step the search's response surface gave for
+# lowering the repose and the peak together (docs/CALIBRATION.md, "Twenty-first session"); verified on
+# the same 12 beds: repose 26.2 [25.3, 27.2], peak 35.3 [32.7, 37.8], residual 31.7 deg, density 1521
+# kg/m^3 all meet their targets; the free fit's intercept (1.16 kPa) misses its 1 kPa by 0.16 kPa.
 name: dry_sand_clumps
 description: dry, clean quartz sand (loose to medium dense), elongated grains as two-disc clumps
 contact:
@@ -21,7 +25,7 @@ contact:
   restitution: 0.3
   friction: 0.6134543224683099  # calibrated (search.json)
   wall_friction: 0.5
-  rolling_friction: 0.26935597802056066  # calibrated (search.json)
+  rolling_friction: 0.2  # the search's 0.269 lowered along its response surface (twenty-first session, docs/CALIBRATION.md)
   cohesion_N: 0.0
 bed:
   radius_m: 0.01
@@ -37,14 +41,14 @@ targets:
   bulk_density_kg_m3: {value: 1510.0, tolerance: 45.3, range: [1420, 1600], source: "Caterpillar Performance Handbook (e.g. Edition 44, 2014), Tables: approximate weights of materials, loose to bank kg/m3: sand, dry, loose 1420 / bank 1600 (approximate)"}
   bulk_stiffness_Pa: {value: 2.4e7, tolerance: 1.0e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand E_s 10-25 MPa"}
 calibrated:                       # the means of python -m coupling.calibrate dry_sand_clumps --verify (verify.json): the material as it stands
-  repose_deg: 27.855753717170035   # mean of 12 beds
-  friction_angle_deg: 36.61729041126065   # mean of 12 beds
-  friction_angle_origin_deg: 39.79801152414458   # mean of 12 beds (the peaks' line through the origin, c = 0)
-  residual_friction_angle_deg: 28.89249736813043   # mean of 12 beds
-  cohesion_Pa: 1275.7732255734911   # mean of 12 beds
-  bulk_density_kg_m3: 1521.450275603912   # mean of 12 beds
-  bulk_stiffness_Pa: 930306.8017650315   # mean of 12 beds
-  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 7 8 9 10 11 12 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json, solid density reset on the free-fall density box)"
+  repose_deg: 26.22634570593029   # mean of 12 beds
+  friction_angle_deg: 35.280971201468326   # mean of 12 beds
+  friction_angle_origin_deg: 38.136192622558376   # mean of 12 beds (the peaks' line through the origin, c = 0)
+  residual_friction_angle_deg: 31.685024123889747   # mean of 12 beds
+  cohesion_Pa: 1162.569104271486   # mean of 12 beds
+  bulk_density_kg_m3: 1520.8961047809053   # mean of 12 beds
+  bulk_stiffness_Pa: 931158.8313537124   # mean of 12 beds
+  measured_by: "python -m coupling.calibrate dry_sand_clumps --verify --seeds 1 2 3 4 5 6 7 8 9 10 11 12 (size quick): means over those beds (docs/img/calibration/dry_sand_clumps_verify.json; chosen by its search: dry_sand_clumps_search.json, solid density reset on the free-fall density box, rolling friction lowered along the search's surface)"
 tests:
   normal_stresses_Pa: [5000.0, 10000.0, 20000.0]
   compression_stresses_Pa: [2000.0, 20000.0]

@@ -1,8 +1,11 @@
 """``python -m coupling.studies.coarse_graining MATERIAL [--out DIR] [--size tiny|quick]
 [--replicates N] [--replicates-r M] [--threads N] [--cohesion-exponent X] [--tests repose,shear,box] [--box-diameters W H]
-[--heap-discs N] [--heap metres|diameters] [--pour diameters|metres]``,
+[--heap-discs N] [--heap metres|diameters] [--pour diameters|metres] [--first-seed K]``,
 or ``python -m coupling.studies.coarse_graining --reanalyse DIR/coarse_graining.json`` (judge a finished
-study again from its stored runs and redraw its figure):
+study again from its stored runs and redraw its figure),
+or ``python -m coupling.studies.coarse_graining --merge A.json B.json ... --out DIR`` (pool the runs of
+studies of the same material and settings on disjoint seeds, e.g. one run with ``--first-seed 49``
+beside an earlier one of seeds 1..48, and judge the pooled ensemble):
 does the bulk response of a material stay the same when its discs are halved by the coarse-graining
 rule (issue 18)?  ``--tests`` runs some of the three tests (the others' quantities are "not run");
 ``--box-diameters`` sets the box bed in diameters of r (a box 20 diameters wide is too narrow for its
@@ -12,8 +15,9 @@ For one material file (``configs/materials/NAME.yaml``) the bulk response is mea
 mean radius r and at r / 2, the second material being ``with_bed(mat, radius_m=r / 2)``, whose contact
 law already follows the rule p(r) = p_ref (r / r_ref)^n of its ``coarse_graining`` section
 (:class:`coupling.core.material.CoarseGrainingSection`: n = 0 for k_n, n = 1 for cohesion in 2-D).
-Each radius gets N independent replicates (seeds 1..N; the beds at the two radii are different draws);
-``--replicates-r M`` gives the radius r M of them instead (seeds 1..M): its beds are the cheaper (a
+Each radius gets N independent replicates (seeds K..K+N-1, K = ``--first-seed``, default 1; the beds at
+the two radii are different draws); ``--replicates-r M`` gives the radius r M of them instead (seeds
+K..K+M-1): its beds are the cheaper (a
 quarter of the discs of the fixed-size tests) and they scatter more, so that more of them narrow the
 interval of the difference for the least cost (Neyman allocation, n_i ~ s_i / sqrt(cost_i)).
 
@@ -353,11 +357,11 @@ TESTS = ("repose", "shear", "box")
 def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, replicates_r: int | None = None,
               cohesion_exponent=None,
               tests=TESTS, box_d=None, heap_discs=None, pour: str = "diameters", heap_size: str = "metres",
-              log=print) -> dict:
+              first_seed: int = 1, log=print) -> dict:
     """Measure every quantity at r and r / 2 on ``replicates`` seeds, write the JSON and figure;
     ``tests`` picks some of :data:`TESTS` (the others' quantities are reported as not run), ``box_d``
     replaces the size's box bed (width, height) in mean diameters of r, ``pour`` is one of :data:`POURS`
-    and ``heap_size`` one of :data:`HEAPS`."""
+    and ``heap_size`` one of :data:`HEAPS`; the seeds are ``first_seed`` onwards."""
     validate_args(size, replicates, 1)
     n_r = replicates if replicates_r is None else replicates_r
     validate_args(size, n_r, 1)
@@ -365,6 +369,8 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
         raise ConfigError([f"pour: {pour!r} (allowed: {', '.join(POURS)})"])
     if heap_size not in HEAPS:
         raise ConfigError([f"heap: {heap_size!r} (allowed: {', '.join(HEAPS)})"])
+    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or not 1 <= first_seed <= 10**6:
+        raise ConfigError([f"first_seed: {first_seed!r} (allowed: an integer in [1, 1000000])"])
     cfg = dict(SIZES[size])
     if box_d is not None:
         cfg["box_d"] = tuple(float(x) for x in box_d)
@@ -381,9 +387,9 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
 
     t_all = time.perf_counter()
     runs = {"r": [], "r_half": []}
-    for seed in range(1, max(replicates, n_r) + 1):
+    for seed in range(first_seed, first_seed + max(replicates, n_r)):
         for key, m in (("r", m_r), ("r_half", m_h)):
-            if seed > (n_r if key == "r" else replicates):
+            if seed >= first_seed + (n_r if key == "r" else replicates):
                 continue
             rr = m.bed.radius_m
             n_heap = heap_discs(rr)
@@ -414,8 +420,8 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
               for t in ("heap", "shear", "box") if "error" in x[t]]
     g = m_r.coarse_graining
     result = _clean({
-        "material": m_r.name, "size": size, "tests": [x for x in TESTS if x in tests], "replicates": replicates, "seeds": list(range(1, replicates + 1)),
-        "replicates_r": n_r, "seeds_r": list(range(1, n_r + 1)),
+        "material": m_r.name, "size": size, "tests": [x for x in TESTS if x in tests], "replicates": replicates,
+        "seeds": [x["seed"] for x in runs["r_half"]], "replicates_r": n_r, "seeds_r": [x["seed"] for x in runs["r"]],
         "radius_m": {"r": r, "r_half": m_h.bed.radius_m},
         "rule": {"reference_radius_m": g.reference_radius_m, "k_n_exponent": g.k_n_exponent,
                  "cohesion_exponent": g.cohesion_exponent,
@@ -480,6 +486,67 @@ def reanalyse(path: Path) -> dict:
     return d
 
 
+# the records that must be equal for two studies' runs to be pooled (merge); of the material_spec, all
+# but its calibrated section, which records the material's measured means and is not read by a run
+MERGE_KEYS = ("material", "size", "tests", "radius_m", "rule", "sizes", "material_spec")
+
+
+def _pooled_setting(d: dict, key: str):
+    """The record ``key`` of a study, as compared for pooling (:data:`MERGE_KEYS`)."""
+    v = d.get(key)
+    return {k: x for k, x in v.items() if k != "calibrated"} if key == "material_spec" and v else v
+
+
+def merge(paths, out: Path) -> dict:
+    """Pool the stored runs of finished studies (their ``coarse_graining.json``) of one material and
+    the same settings (:data:`MERGE_KEYS`) on disjoint seeds into one study at ``out``, judged again
+    (:func:`judge`) with its figure, written atomically. A setting that differs, or a seed run twice at
+    one radius, raises ConfigError naming it, and nothing is written."""
+    import json
+
+    from coupling.core.material import MaterialSpec
+    from coupling.io.files import atomic_write_json
+
+    paths = [Path(p) for p in paths]
+    if len(paths) < 2:
+        raise ConfigError([f"merge: {len(paths)} file(s) (allowed: two or more studies' JSON)"])
+    docs = [json.loads(p.read_text()) for p in paths]
+    first = docs[0]
+    for p, d in zip(paths[1:], docs[1:]):
+        for k in MERGE_KEYS:
+            if _pooled_setting(d, k) != _pooled_setting(first, k):
+                raise ConfigError([f"merge.{k}: {p} differs from {paths[0]} (only one setting's runs pool)"])
+    runs = {"r": [], "r_half": []}
+    wall = {"r": [], "r_half": []}
+    for p, d in zip(paths, docs):
+        for key in runs:
+            seen = {x["seed"] for x in runs[key]}
+            twice = sorted(seen & {x["seed"] for x in d["runs"][key]})
+            if twice:
+                raise ConfigError([f"merge.runs.{key}: seeds {twice} of {p} are already in the pool "
+                                   "(the beds must be independent draws)"])
+            runs[key] += d["runs"][key]
+            wall[key] += d["run_wall_s"][key]
+    for key in runs:
+        order = sorted(range(len(runs[key])), key=lambda i: runs[key][i]["seed"])
+        runs[key] = [runs[key][i] for i in order]
+        wall[key] = [wall[key][i] for i in order]
+    mat = MaterialSpec.model_validate(first["material_spec"])
+    quantities, judged = judge(runs, mat)
+    failed = [f for d in docs for f in d.get("failed_runs", [])]
+    result = {**{k: first[k] for k in MERGE_KEYS},
+              "replicates": len(runs["r_half"]), "seeds": [x["seed"] for x in runs["r_half"]],
+              "replicates_r": len(runs["r"]), "seeds_r": [x["seed"] for x in runs["r"]],
+              "quantities": _clean(quantities), "pass": judged,
+              "all_pass": bool(all(judged.values()) and not failed), "failed_runs": failed,
+              "runs": runs, "run_wall_s": wall, "wall_s": float(sum(d.get("wall_s", 0.0) for d in docs)),
+              "statistics": first.get("statistics"), "merged_from": [str(p) for p in paths]}
+    out.mkdir(parents=True, exist_ok=True)
+    figure(result, out / "coarse_graining.png")
+    atomic_write_json(out / "coarse_graining.json", result, allow_nan=False)
+    return result
+
+
 def figure(result: dict, path: Path) -> Path:
     """One panel per quantity: each replicate (small points) and the mean with its 95 % interval at
     r and r / 2, the verdict in the title."""
@@ -537,6 +604,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reanalyse", type=Path, default=None, metavar="JSON",
                    help="judge a finished study's coarse_graining.json again from its stored runs and redraw "
                         "its figure (no run)")
+    p.add_argument("--merge", type=Path, nargs="+", default=None, metavar="JSON",
+                   help="pool finished studies' coarse_graining.json (same material and settings, disjoint "
+                        "seeds) into --out and judge the pool (no run)")
+    p.add_argument("--first-seed", type=int, default=1,
+                   help="the first bed seed at both radii (default 1; to extend a study, then --merge)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/coarse_graining/NAME)")
     p.add_argument("--size", default="quick", help=f"one of {', '.join(SIZES)} (tiny: the tests' smoke run)")
     p.add_argument("--replicates", type=int, default=3, help="seeds per radius (>= 2, default 3)")
@@ -567,8 +639,20 @@ def main(argv: list[str] | None = None) -> int:
         flags = ", ".join(f"{k} {'pass' if v else 'FAIL'}" for k, v in res["pass"].items())
         print(f"rewrote {a.reanalyse} and its figure: {flags}")
         return 0 if res["all_pass"] else 1
+    if a.merge is not None:
+        try:
+            if a.out is None:
+                raise ConfigError(["out: required with --merge (the pooled study's folder)"])
+            res = merge(a.merge, a.out)
+        except (OSError, ValueError, KeyError, ConfigError) as exc:
+            print(f"{p.prog}: --merge: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 2
+        flags = ", ".join(f"{k} {'pass' if v else 'FAIL'}" for k, v in res["pass"].items())
+        print(f"wrote {a.out / 'coarse_graining.json'} ({res['replicates_r']} / {res['replicates']} beds at "
+              f"r / r/2): {flags}")
+        return 0 if res["all_pass"] else 1
     if a.material is None:
-        print(f"{p.prog}: material: required (or --reanalyse JSON)", file=sys.stderr)
+        print(f"{p.prog}: material: required (or --reanalyse JSON, or --merge JSON ...)", file=sys.stderr)
         return 2
 
     try:
@@ -586,6 +670,8 @@ def main(argv: list[str] | None = None) -> int:
         if a.heap not in HEAPS:
             raise ConfigError([f"heap: {a.heap!r} (allowed: {', '.join(HEAPS)})"])
         validate_args(a.size, a.replicates, a.threads)
+        if not 1 <= a.first_seed <= 10**6:
+            raise ConfigError([f"first_seed: {a.first_seed} (allowed: an integer in [1, 1000000])"])
         if a.replicates_r is not None and (a.replicates_r < 2):
             raise ConfigError([f"replicates_r: {a.replicates_r} is too few for a spread (allowed: an integer >= 2)"])
         mat = load_material(a.material)
@@ -602,7 +688,7 @@ def main(argv: list[str] | None = None) -> int:
         res = run_study(mat, out, size=a.size, replicates=a.replicates, replicates_r=a.replicates_r,
                         cohesion_exponent=a.cohesion_exponent,
                         tests=tests, box_d=a.box_diameters, heap_discs=a.heap_discs, pour=a.pour,
-                        heap_size=a.heap)
+                        heap_size=a.heap, first_seed=a.first_seed)
     except (RuntimeError, td.DEMError) as exc:
         print(f"{p.prog}: a run failed: {exc}", file=sys.stderr)
         return 1

@@ -127,7 +127,8 @@ def run_replicates(args, cfg, stop) -> int:
     """Run the ensemble of ``cfg`` (``cfg.run.replicates`` > 1) from the parsed ``coupling.run``
     command line ``args``; ``stop`` is the CLI's signal flag (its ``exit_code``).  Returns the exit
     status (module docstring)."""
-    from coupling.studies.sweep import KillRunsOnClose, available_cores, run_one, slots_by_host, start_client
+    from coupling.studies.sweep import (KillRunsOnClose, available_cores, close_client, run_one, slots_by_host,
+                                        start_client)
 
     t0 = time.perf_counter()
     n = cfg.run.replicates
@@ -198,10 +199,7 @@ def run_replicates(args, cfg, stop) -> int:
               "with --resume runs the rest", file=sys.stderr)
         return stop.exit_code
     finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        close_client(client, cluster)
         folder.release()
 
 

@@ -353,6 +353,33 @@ def start_client(scheduler: str | None, workers: int):
     return Client(cluster), cluster
 
 
+def _quiet_distributed_logs() -> None:
+    """Raise the ``distributed`` loggers of this process to CRITICAL (run on each worker at close)."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
+def close_client(client, cluster) -> None:
+    """Close a client of :func:`start_client` and its local cluster, if any. The local workers' own
+    logs are silenced first: a worker whose heartbeat meets the scheduler going down logs the closed
+    stream with its traceback, which is shutdown noise, not an error of the runs (each run's result,
+    or its failure, is already recorded)."""
+    here = logging.getLogger("distributed")
+    level = here.level
+    try:
+        if client is not None:
+            if cluster is not None:
+                try:
+                    client.run(_quiet_distributed_logs)
+                except Exception:               # a worker already gone: nothing left to silence
+                    pass
+                _quiet_distributed_logs()       # the scheduler and nannies of this process
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    finally:
+        here.setLevel(level)
+
+
 def slots_by_host(client) -> dict[str, int]:
     """Task slots (worker threads) the cluster has on each host."""
     slots: dict[str, int] = {}
@@ -466,9 +493,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, scheduler: str | None = None,
             flush()
             raise
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            close_client(client, cluster)
     ordered = [rows[p.run_id] for p in sweep.points]
     plot_main_effects(sweep, ordered, out_dir / "sweep.png")
     if n_rep > 1:

@@ -342,10 +342,9 @@ class Runner:
         return results
 
     def close(self):
-        if self.client is not None:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        from coupling.studies.sweep import close_client
+
+        close_client(self.client, self.cluster)
 
 
 # ---------------------------------------------------------------- the search
