@@ -282,12 +282,13 @@ def test_first_seed_and_merge_pool_disjoint_beds_and_refuse_the_rest(taichi_runt
     for key in ("r", "r_half"):
         rb["runs"][key], rb["run_wall_s"][key] = rb["runs"][key][1:], rb["run_wall_s"][key][1:]
     rb["material_spec"]["calibrated"]["repose_deg"] += 1.0   # a re-verified record: the runs do not read it
+    del rb["sizes"]["heap"]                                  # written before --heap: a heap held in metres
     pc = tmp_path / "c.json"
     pc.write_text(json.dumps(rb))
     rc = main(["--merge", str(pc), str(pa), "--out", str(pooled)])
     res = json.loads((pooled / "coarse_graining.json").read_text())
     assert res["seeds"] == res["seeds_r"] == [1, 2, 3] and res["replicates"] == 3 and rc in (0, 1)
-    assert res["merged_from"] == [str(pc), str(pa)]
+    assert res["merged_from"] == [str(pc), str(pa)] and res["sizes"]["heap"] == "metres"
     vals = dens(ra, "r_half") + dens(rb, "r_half")
     q = res["quantities"]["bulk_density_kg_m3"]
     assert q["r_half"]["values"] == vals and q["r_half"]["mean"] == pytest.approx(np.mean(vals))

@@ -11,6 +11,7 @@
 # intercept (1.1 kPa) and the bulk density (1802 kg/m^3) meet their targets; the peak friction angle
 # (36.7 deg, interval 34.5-38.8) misses its 34 +- 2 by 0.7 deg; the stiffness (0.83 MPa on the struck-off
 # specimen, twentieth session) is 29x short. Friction 0.40 and 0.50 moved no angle beyond the beds' scatter.
+# Nor did rolling friction 0.22 with a 42 N pull (twenty-first session: peak 37.4 deg on the same 12 beds).
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:

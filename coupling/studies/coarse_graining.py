@@ -492,9 +492,14 @@ MERGE_KEYS = ("material", "size", "tests", "radius_m", "rule", "sizes", "materia
 
 
 def _pooled_setting(d: dict, key: str):
-    """The record ``key`` of a study, as compared for pooling (:data:`MERGE_KEYS`)."""
+    """The record ``key`` of a study, as compared for pooling (:data:`MERGE_KEYS`); a study written
+    before ``--heap`` existed held its heap in metres (as the validation cases read it)."""
     v = d.get(key)
-    return {k: x for k, x in v.items() if k != "calibrated"} if key == "material_spec" and v else v
+    if key == "material_spec" and v:
+        return {k: x for k, x in v.items() if k != "calibrated"}
+    if key == "sizes" and v is not None:
+        return {"heap": "metres", **v}
+    return v
 
 
 def merge(paths, out: Path) -> dict:
@@ -534,7 +539,7 @@ def merge(paths, out: Path) -> dict:
     mat = MaterialSpec.model_validate(first["material_spec"])
     quantities, judged = judge(runs, mat)
     failed = [f for d in docs for f in d.get("failed_runs", [])]
-    result = {**{k: first[k] for k in MERGE_KEYS},
+    result = {**{k: first[k] for k in MERGE_KEYS}, "sizes": _pooled_setting(first, "sizes"),
               "replicates": len(runs["r_half"]), "seeds": [x["seed"] for x in runs["r_half"]],
               "replicates_r": len(runs["r"]), "seeds_r": [x["seed"] for x in runs["r"]],
               "quantities": _clean(quantities), "pass": judged,

@@ -295,10 +295,10 @@ def coarse_graining(ctx: Context) -> dict[str, Measured]:
         bound = max(abs(lo), abs(hi)) / scale
         run = {"source": repo_relative(p),
                "material": d["material"], "size": d["size"], "radii_m": [d["radius_m"]["r"], d["radius_m"]["r_half"]],
-               "replicates": d["replicates"], "sizes": {k: d["sizes"].get(k) for k in ("box_d", "box_m", "heap_discs", "heap", "pour")},
+               "replicates": d["replicates"], "replicates_r": d.get("replicates_r", d["replicates"]), "sizes": {k: d["sizes"].get(k) for k in ("box_d", "box_m", "heap_discs", "heap", "pour")},
                "mean_r": v["r"]["mean"], "mean_r_half": v["r_half"]["mean"], "ci95_r": v["r"]["ci95"],
                "ci95_r_half": v["r_half"]["ci95"], "diff": v["diff"], "diff_ci95": [lo, hi], "welch_p": v["p"]}
-        unit = "deg" if kind == "deg" else "of the mean at r"
+        unit = "deg" if kind == "deg" else "fractions of the mean at r"
         out[cid] = Measured(bound, run, note=(
             f"r = {d['radius_m']['r']:g} m: {v['r']['mean']:.4g}, r/2: {v['r_half']['mean']:.4g}; difference "
             f"{v['diff']:+.3g} [{lo:+.3g}, {hi:+.3g}] (95 % Welch, n = {v['r']['n']} and {v['r_half']['n']}, "
