@@ -312,7 +312,7 @@ def _clean(o):
 
 
 # ------------------------------------------------------------------ the study
-def validate_args(size: str, replicates: int, threads: int) -> None:
+def validate_args(size: str, replicates: int, threads: int, first_seed: int = 1) -> None:
     errors = []
     if size not in SIZES:
         errors.append(f"size: {size!r} is not a size (allowed: {', '.join(SIZES)})")
@@ -320,6 +320,8 @@ def validate_args(size: str, replicates: int, threads: int) -> None:
         errors.append(f"replicates: {replicates!r} is too few for a spread (allowed: an integer >= 2)")
     if not isinstance(threads, int) or threads < 1:
         errors.append(f"threads: {threads!r} (allowed: an integer >= 1)")
+    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or not 1 <= first_seed <= 10**6:
+        errors.append(f"first_seed: {first_seed!r} (allowed: an integer in [1, 1000000])")
     if errors:
         raise ConfigError(errors)
 
@@ -362,15 +364,13 @@ def run_study(mat, out: Path, *, size: str = "quick", replicates: int = 3, repli
     ``tests`` picks some of :data:`TESTS` (the others' quantities are reported as not run), ``box_d``
     replaces the size's box bed (width, height) in mean diameters of r, ``pour`` is one of :data:`POURS`
     and ``heap_size`` one of :data:`HEAPS`; the seeds are ``first_seed`` onwards."""
-    validate_args(size, replicates, 1)
+    validate_args(size, replicates, 1, first_seed)
     n_r = replicates if replicates_r is None else replicates_r
     validate_args(size, n_r, 1)
     if pour not in POURS:
         raise ConfigError([f"pour: {pour!r} (allowed: {', '.join(POURS)})"])
     if heap_size not in HEAPS:
         raise ConfigError([f"heap: {heap_size!r} (allowed: {', '.join(HEAPS)})"])
-    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or not 1 <= first_seed <= 10**6:
-        raise ConfigError([f"first_seed: {first_seed!r} (allowed: an integer in [1, 1000000])"])
     cfg = dict(SIZES[size])
     if box_d is not None:
         cfg["box_d"] = tuple(float(x) for x in box_d)
@@ -533,9 +533,8 @@ def merge(paths, out: Path) -> dict:
             runs[key] += d["runs"][key]
             wall[key] += d["run_wall_s"][key]
     for key in runs:
-        order = sorted(range(len(runs[key])), key=lambda i: runs[key][i]["seed"])
-        runs[key] = [runs[key][i] for i in order]
-        wall[key] = [wall[key][i] for i in order]
+        pairs = sorted(zip(runs[key], wall[key]), key=lambda rw: rw[0]["seed"])
+        runs[key], wall[key] = [x for x, _ in pairs], [w for _, w in pairs]
     mat = MaterialSpec.model_validate(first["material_spec"])
     quantities, judged = judge(runs, mat)
     failed = [f for d in docs for f in d.get("failed_runs", [])]
@@ -674,9 +673,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError([f"pour: {a.pour!r} (allowed: {', '.join(POURS)})"])
         if a.heap not in HEAPS:
             raise ConfigError([f"heap: {a.heap!r} (allowed: {', '.join(HEAPS)})"])
-        validate_args(a.size, a.replicates, a.threads)
-        if not 1 <= a.first_seed <= 10**6:
-            raise ConfigError([f"first_seed: {a.first_seed} (allowed: an integer in [1, 1000000])"])
+        validate_args(a.size, a.replicates, a.threads, a.first_seed)
         if a.replicates_r is not None and (a.replicates_r < 2):
             raise ConfigError([f"replicates_r: {a.replicates_r} is too few for a spread (allowed: an integer >= 2)"])
         mat = load_material(a.material)
