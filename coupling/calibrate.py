@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1 if res["seeds_failed"] else 0
     if a.search:
         if not mat.search.parameters:
-            return bad(f"search.parameters: {a.material} names no contact key to search (add a search "
+            return bad(f"search.parameters: {a.material} names no contact key or shape.spacing to search (add a search "
                        "section: docs/CALIBRATION.md, The search)")
         if not mat.search_fit_keys():
             return bad("search.fit: no target to fit (set targets, or search.fit)")

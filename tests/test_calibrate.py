@@ -291,10 +291,11 @@ def test_library_materials_load_with_cited_targets(name):
         ver = rec.with_name(f"{name}_verify.json")
         if ver.is_file():
             v = json.loads(ver.read_text())
+            rec_m = MaterialSpec.model_validate(v["material_spec"])   # as validated now (new keys at defaults)
             for sec in ("contact", "shape", "bed", "coarse_graining"):
-                assert v["material_spec"][sec] == m.model_dump(mode="json")[sec], sec    # of this very material
+                assert getattr(rec_m, sec) == getattr(m, sec), sec           # of this very material
             for k, x in v["chosen"].items():
-                assert getattr(m.contact, k) == x, k
+                assert m.searched_value(k) == x, k
             assert "--verify" in cal["measured_by"]
             res = v
         else:
@@ -358,6 +359,17 @@ BAD = [
     (lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0], [3.0, 0, 1.0]]}), "shape: members.1"),
     (lambda d: d.update(shape={"kind": "clump", "members": [[0, 0, 1.0]] * 5}), "shape.members"),
     (lambda d: d.update(shape={"kind": "disc", "members": [[0, 0, 1.0], [0.5, 0, 1.0]]}), "shape: members: only for kind: clump"),
+    # shape.spacing: the members' offsets times the factor must still overlap; a disc has none to space
+    (lambda d: d.update(shape={"kind": "clump", "members": [[-0.4, 0, 0.75], [0.4, 0, 0.75]], "spacing": 2.0}),
+     "shape: members.1: does not overlap the clump of member 0 at spacing 2"),
+    (lambda d: d.update(shape={"kind": "clump", "members": [[-0.4, 0, 0.75], [0.4, 0, 0.75]], "spacing": 0.0}),
+     "shape.spacing"),
+    (lambda d: d.update(shape={"kind": "disc", "spacing": 1.2}), "shape: spacing: 1.2 is only for kind: clump"),
+    (lambda d: d["search"].update(parameters={"shape.spacing": [0.8, 1.2]}),
+     "search.parameters.shape.spacing: only for shape.kind: clump"),
+    (lambda d: d.update(shape={"kind": "clump", "members": [[-0.4, 0, 0.75], [0.4, 0, 0.75]]},
+                        search=dict(d["search"], parameters={"shape.spacing": [0.8, 2.0]})),
+     "search.parameters.shape.spacing: bound 2.0 gives no clump (shape: members.1: does not overlap"),
     (lambda d: d["contact"].update(bond_strength_N=-1.0), "contact.bond_strength_N"),
     (lambda d: d["contact"].update(bond_shear_strength_N=10.0), "bond_shear_strength_N needs bond_strength_N"),
     (lambda d: d["contact"].update(bond_strength_N=10.0, cohesion_range_m=1e-3),
@@ -447,6 +459,35 @@ def test_clump_material_builds_and_settles(taichi_runtime):
     # the loose lattice is spaced by the clumps' bounding circles (fill fraction 0.66 here), and its
     # height is raised by that factor, so the bed settles near the aimed 0.2 m (not at 0.66 of it)
     assert b["surface_m"] == pytest.approx(0.2, rel=0.15)
+
+
+def test_a_clumps_spacing_reaches_the_engine_and_its_aspect_ratio_is_the_closed_form(taichi_runtime):
+    """shape.spacing s multiplies the template's offsets: each clump a calibration scene builds has its two members s x 0.8 r apart at its own size, and the clump's aspect
+    ratio is (L + 2 r_m) / (2 r_m), the closed form of two equal discs L apart."""
+    import taichi_dem as td
+    from coupling.core.material import clump_aspect_ratio, replace_section
+    from coupling.studies.calibration.scene import add_particles, fill_bed, particle_extent
+
+    tmpl = [[-0.4, 0.0, 0.75], [0.4, 0.0, 0.75]]
+    for s in (0.7, 1.0, 1.6):
+        mat = replace_section(load_material("dry_sand"), "shape", kind="clump", members=tmpl, spacing=s)
+        assert mat.shape.members == tuple(map(tuple, tmpl))               # the template is kept as written
+        assert clump_aspect_ratio(mat.shape.member_rows) == pytest.approx((0.8 * s + 1.5) / 1.5, rel=1e-12)
+        r0 = mat.bed.radius_m
+        sim = td.Simulation(law=mat.law(), wall_law=mat.wall_law(), gravity=(0.0, 0.0), thickness_m=1.0,
+                            dt=None, domain=((-0.1, -0.1), (0.4, 0.4)))
+        x, rad = fill_bed(mat, 0.0, 0.0, 0.3, 0.3, seed=3)
+        add_particles(sim, mat, x[:20], rad[:20], seed=3)
+        p, rr = np.asarray(sim.positions()), np.asarray(sim.radii())
+        owner = np.asarray(sim.clump_of_disc())
+        for c in range(20):
+            a, b = np.flatnonzero(owner == c)
+            size = rr[a] / (0.75 * r0)                                    # the clump's scale from its member
+            assert np.hypot(*(p[a] - p[b])) == pytest.approx(0.8 * s * size * r0, rel=1e-9)
+            assert size * particle_extent(mat) * r0 == pytest.approx(rad[c], rel=1e-9)   # fits its cell
+    # a disc's aspect ratio is 1; a collinear trimer 2 L + 2 r over 2 r
+    assert clump_aspect_ratio([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]) == pytest.approx(1.0)
+    assert clump_aspect_ratio([[-0.5, 0.0, 0.6], [0.0, 0.0, 0.6], [0.5, 0.0, 0.6]]) == pytest.approx(2.2 / 1.2)
 
 
 def test_clump_shear_box_consolidates_to_its_aimed_height(taichi_runtime):

@@ -196,6 +196,58 @@ def test_search_meets_known_targets_and_writes_a_calibrated_material(tmp_path):
     assert (tmp_path / "out" / "search.png").stat().st_size > 0
 
 
+class ShapeRunner(FakeRunner):
+    """The synthetic soil with the clump's spacing s in the rolling friction's place (mr = 0.5 (s - 0.6)):
+    a shape that interlocks more raises every angle.  Records the clumps each trial would build."""
+
+    def run(self, jobs):
+        out = {}
+        for name, mat, seeds in jobs:
+            self.n_run += 1
+            self.names.append(name)
+            self.rows = getattr(self, "rows", []) + [mat.shape.member_rows]
+            c = mat.contact
+            m = synthetic({"friction": c.friction, "rolling_friction": 0.5 * (mat.shape.spacing - 0.6)},
+                          c.solid_density_kg_m3, seeds[0])
+            out[name] = {**m, "seeds": list(seeds), "material_spec": mat.model_dump(mode="json")}
+        return out
+
+
+def test_search_varies_the_clump_shape_by_its_spacing_and_writes_template_and_factor(tmp_path):
+    raw = yaml.safe_load((ROOT / "configs" / "materials" / "dry_sand_clumps.yaml").read_text())
+    tmpl = raw["shape"]["members"]
+    raw.update(name="synth_clumps", calibrated={})
+    raw["targets"]["repose_deg"].update(value=25.0)
+    raw["targets"]["friction_angle_deg"].update(value=30.0)
+    raw["targets"]["residual_friction_angle_deg"].update(value=32.0, tolerance=20.0)
+    raw["targets"]["cohesion_Pa"].update(value=0.0, tolerance=1000.0)
+    raw["search"] = {"parameters": {"friction": [0.2, 1.0], "shape.spacing": [0.6, 1.4]},
+                     "trials": 9, "rounds": 2, "verify_seeds": [1, 2, 3]}
+    p = tmp_path / "synth_clumps.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    mat = load_material(p)
+    runner = ShapeRunner()
+    res = S.run_search(mat, tmp_path / "out", runner=runner, log=lambda *_: None)
+    # the same two equations as the disc search, in (mu, mr) with mr = 0.5 (s - 0.6)
+    e = 0.3 * math.sin(7.0)
+    mu, mr = np.linalg.solve([[8.0, 30.0], [10.0, 20.0]], [13.0 - e, 12.0 - e])
+    s = 0.6 + mr / 0.5
+    assert res["chosen"]["friction"] == pytest.approx(mu, abs=0.01)
+    assert res["chosen"]["shape.spacing"] == pytest.approx(s, abs=0.02)
+    assert res["clump_aspect_ratio"] == pytest.approx((0.8 * res["chosen"]["shape.spacing"] + 1.5) / 1.5, rel=1e-12)
+    # every trial built its clumps from the template's offsets times a spacing inside the searched box
+    for rows in runner.rows:
+        f = rows[1][0] / tmpl[1][0]
+        assert 0.6 - 1e-12 <= f <= 1.4 + 1e-12
+        np.testing.assert_allclose(np.asarray(rows), [[f * a, f * b, c] for a, b, c in tmpl], rtol=1e-12)
+    # the calibrated file keeps the template and states the factor
+    cal = load_material(tmp_path / "out" / "synth_clumps.yaml")
+    assert [list(m) for m in cal.shape.members] == tmpl
+    assert cal.shape.spacing == pytest.approx(res["chosen"]["shape.spacing"])
+    assert cal.searched_value("shape.spacing") == cal.shape.spacing
+    assert res["rounds"][-1]["sensitivity"]["repose_deg"]["shape.spacing"]["per_unit"] == pytest.approx(15.0, rel=0.05)
+
+
 def test_search_refits_when_a_verification_fails(tmp_path):
     """A target of 2 x 0.3 deg tolerance that the bed scatter (+-0.3 deg) can miss: the loop refits
     with the verification runs added, and stops after search.rounds."""

@@ -218,6 +218,18 @@ def test_a_coupled_dig_on_a_clump_material(tmp_path, taichi_runtime):
     assert 0.0 < s["max_overlap_ratio"] < 0.3
 
 
+def test_a_coupled_bed_builds_its_clumps_at_the_materials_spacing(tmp_path):
+    # shape.spacing (the calibration search's shape parameter) reaches the coupled bed: its spec
+    # carries the template's offsets times the spacing, the radii as written
+    raw = yaml.safe_load((CONFIGS / "materials" / "dry_sand_clumps.yaml").read_text())
+    raw["shape"]["spacing"] = 1.3
+    (tmp_path / "spaced.yaml").write_text(yaml.safe_dump(dict(raw, name="spaced")))
+    cfg, _ = load_config(_material_config(tmp_path, material="spaced.yaml"))
+    spec = place_bed(cfg, -7.0, 52.0, -1.0, 3.4, 9.81)
+    np.testing.assert_allclose(np.asarray(spec.clump_members),
+                               [[1.3 * dx, 1.3 * dy, r] for dx, dy, r in raw["shape"]["members"]], rtol=1e-12)
+
+
 def test_the_calibrated_soil_bench_is_the_bench_on_its_material():
     # configs/bench_common_earth.yaml: the bench's machine, drive, schedule and bed box, with the
     # bed's contact law, density, spread and shape from the calibrated common_earth_clumps, scaled

@@ -207,7 +207,7 @@ def bed_contact(cfg, thickness_m: float) -> dict:
                 bond_shear_strength_N=c["bond_shear_strength_N"],
                 wall_friction=mat.contact.wall_friction, solid_density_kg_m3=mat.contact.solid_density_kg_m3,
                 radius_spread=mat.bed.radius_spread, reference_radius_m=g.reference_radius_m,
-                clump_members=tuple(tuple(float(v) for v in m) for m in mat.shape.members)
+                clump_members=mat.shape.member_rows
                 if mat.shape.kind == "clump" else None,
                 k_n_exponent=g.k_n_exponent, cohesion_exponent=g.cohesion_exponent,
                 # the calibrated bulk density the fill of a clump bed is sized by (None: not measured)

@@ -34,10 +34,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Annotated, Literal, Optional
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from coupling.core.config import ConfigError, format_validation_error
 
@@ -124,14 +125,27 @@ class ShapeSection(_Section):
         (), max_length=4,
         description="clump template rows (dx, dy, r) in units of the particle radius, 2 to 4 members "
                     "(taichi_dem's limit); kind: clump only")
+    spacing: float = Field(
+        1.0, gt=0.0, le=4.0,
+        description="factor on the members' centre offsets (dx, dy): the clump's shape as one number that "
+                    "the calibration search can vary (1 = the template as written; above 1 a longer, more "
+                    "angular clump, below 1 a rounder one; the members must still overlap); kind: clump only")
+
+    @property
+    def member_rows(self) -> tuple[tuple[float, float, float], ...]:
+        """The clump's members as built: rows (dx spacing, dy spacing, r), in units of the particle radius."""
+        s = self.spacing
+        return tuple((float(dx) * s, float(dy) * s, float(r)) for dx, dy, r in self.members)
 
     @model_validator(mode="after")
     def _members(self):
         if self.kind == "disc":
             if self.members:
                 raise ValueError("members: only for kind: clump (a disc has none)")
+            if self.spacing != 1.0:
+                raise ValueError(f"spacing: {self.spacing} is only for kind: clump (a disc has no members)")
             return self
-        m = self.members
+        m = self.member_rows
         if len(m) < 2:
             raise ValueError(f"members: a clump needs at least 2 member rows (dx, dy, r); got {len(m)}")
         for k, (_, _, r) in enumerate(m):
@@ -151,9 +165,23 @@ class ShapeSection(_Section):
                     parent[root(i)] = root(j)
         lone = [k for k in range(len(m)) if root(k) != root(0)]
         if lone:
-            raise ValueError(f"members.{lone[0]}: does not overlap the clump of member 0 (members "
+            at = "" if self.spacing == 1.0 else f" at spacing {self.spacing:g}"
+            raise ValueError(f"members.{lone[0]}: does not overlap the clump of member 0{at} (members "
                              f"{', '.join(map(str, lone))} are apart); members must overlap into one body")
         return self
+
+
+def clump_aspect_ratio(rows) -> float:
+    """Length over width of a clump of member rows (dx, dy, r): its extents along the principal axes of
+    the members' centres (second moments weighted by the member areas, r^2), each the span of
+    (centre . axis +- r) over the members [-]; 1 for a disc, (L + 2 r) / (2 r) for two equal discs L apart."""
+    a = np.asarray(rows, float)
+    c, w = a[:, :2], a[:, 2] ** 2
+    g = (w[:, None] * c).sum(0) / w.sum()
+    d = c - g
+    _, vecs = np.linalg.eigh((w[:, None, None] * d[:, :, None] * d[:, None, :]).sum(0))
+    ext = [float(np.max(d @ v + a[:, 2]) - np.min(d @ v - a[:, 2])) for v in vecs.T]
+    return max(ext) / min(ext)
 
 
 class _Target(_Section):
@@ -235,8 +263,11 @@ class TestsSection(_Section):
         return self
 
 
-SEARCHABLE = ("friction", "wall_friction", "rolling_friction", "cohesion_N", "cohesion_range_m", "k_n_N_m",
-              "restitution", "k_t_ratio", "bond_strength_N")
+SEARCHABLE_CONTACT = ("friction", "wall_friction", "rolling_friction", "cohesion_N", "cohesion_range_m", "k_n_N_m",
+                      "restitution", "k_t_ratio", "bond_strength_N")
+# the clump's shape, searched as shape.spacing (ShapeSection.spacing; a clump material only)
+SEARCHABLE_SHAPE = ("shape.spacing",)
+SEARCHABLE = SEARCHABLE_CONTACT + SEARCHABLE_SHAPE
 # bulk density is met in closed form (solid_density_kg_m3 = target / area fraction), never searched
 FITTABLE = tuple(k for k in TARGET_KEYS if k != "bulk_density_kg_m3")
 
@@ -265,12 +296,16 @@ class SearchSection(_Section):
                                  "solid_density_kg_m3 follows from the bulk density target)")
             if not lo < hi:
                 raise ValueError(f"parameters.{k}: need low < high (got [{lo}, {hi}])")
+            section, key = k.split(".") if k in SEARCHABLE_SHAPE else ("contact", k)
             for v in (lo, hi):
                 try:
-                    ContactSection(**{k: v})
+                    if section == "shape":
+                        TypeAdapter(Annotated[float, ShapeSection.model_fields[key]]).validate_python(v)
+                    else:
+                        ContactSection(**{k: v})
                 except ValidationError as exc:
                     msg = exc.errors()[0]["msg"]
-                    raise ValueError(f"parameters.{k}: bound {v} is outside contact.{k}'s range ({msg})") from None
+                    raise ValueError(f"parameters.{k}: bound {v} is outside {section}.{key}'s range ({msg})") from None
         for k in self.fit:
             if k not in FITTABLE:
                 raise ValueError(f"fit: {k!r} cannot be fitted (allowed: {', '.join(FITTABLE)}; "
@@ -298,6 +333,38 @@ class MaterialSpec(_Section):
             if getattr(self.targets, k) is None:
                 raise ValueError(f"search.fit: {k!r} has no target (set targets.{k})")
         return self
+
+    @model_validator(mode="after")
+    def _search_shape(self):
+        # a searched shape must be a clump at both bounds: a disc has no members to space, and a
+        # spacing that parts the members is no clump (the trials would fail one by one)
+        for k in SEARCHABLE_SHAPE:
+            if k not in self.search.parameters:
+                continue
+            if self.shape.kind != "clump":
+                raise ValueError(f"search.parameters.{k}: only for shape.kind: clump (this material is of discs)")
+            key = k.split(".")[1]
+            for v in self.search.parameters[k]:
+                try:
+                    ShapeSection(**dict(self.shape.model_dump(), **{key: v}))
+                except ValidationError as exc:
+                    msg = exc.errors()[0]["msg"].removeprefix("Value error, ")
+                    raise ValueError(f"search.parameters.{k}: bound {v} gives no clump (shape: {msg})") from None
+        return self
+
+    def searched_value(self, key: str) -> float:
+        """The value of a searchable key (:data:`SEARCHABLE`) in this material: ``contact.KEY``, or
+        ``shape.spacing`` for the key ``shape.spacing``."""
+        if key in SEARCHABLE_SHAPE:
+            return float(getattr(self.shape, key.split(".")[1]))
+        return float(getattr(self.contact, key))
+
+    def with_searched(self, **params: float) -> "MaterialSpec":
+        """A copy with searchable keys replaced (contact keys, and ``shape.spacing`` as ``**{"shape.spacing": s}``)."""
+        shape = {k.split(".")[1]: v for k, v in params.items() if k in SEARCHABLE_SHAPE}
+        contact = {k: v for k, v in params.items() if k not in SEARCHABLE_SHAPE}
+        m = replace_section(self, "contact", **contact) if contact else self
+        return replace_section(m, "shape", **shape) if shape else m
 
     def search_fit_keys(self) -> tuple[str, ...]:
         """The targets the calibration search fits: ``search.fit``, or every target set but the

@@ -493,10 +493,14 @@ MERGE_KEYS = ("material", "size", "tests", "radius_m", "rule", "sizes", "materia
 
 def _pooled_setting(d: dict, key: str):
     """The record ``key`` of a study, as compared for pooling (:data:`MERGE_KEYS`); a study written
-    before ``--heap`` existed held its heap in metres (as the validation cases read it)."""
+    before ``--heap`` existed held its heap in metres (as the validation cases read it); a material is
+    compared as validated now (a key added since with its default, such as ``shape.spacing``, is the
+    material the study ran), less its ``calibrated`` record (no run reads it)."""
     v = d.get(key)
     if key == "material_spec" and v:
-        return {k: x for k, x in v.items() if k != "calibrated"}
+        from coupling.core.material import MaterialSpec
+
+        return {k: x for k, x in MaterialSpec.model_validate(v).model_dump(mode="json").items() if k != "calibrated"}
     if key == "sizes" and v is not None:
         return {"heap": "metres", **v}
     return v

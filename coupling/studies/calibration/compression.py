@@ -90,14 +90,14 @@ def strike_off(sim, mat: MaterialSpec, *, width_m: float, height_m: float, seed:
     else:
         owner = np.asarray(sim.clump_of_disc())
         n_c = int(sim.n_clumps)
-        k = len(mat.shape.members)
+        k = len(mat.shape.member_rows)
         # a clump stays if all of its members are below the level; its bounding radius for
         # add_particles is scale x extent x radius_m, the scale from its first member's radius
         highest = np.full(n_c, -np.inf)
         np.maximum.at(highest, owner, disc_top)
         keep = highest <= level
         first = rr[np.arange(n_c) * k]
-        scale = first / (float(mat.shape.members[0][2]) * r_mean)
+        scale = first / (mat.shape.member_rows[0][2] * r_mean)
         centres = np.asarray(sim.clump_positions())[keep]
         bound = (scale * particle_extent(mat) * r_mean)[keep]
         angles = np.asarray(sim.clump_angles())[keep]

@@ -51,7 +51,7 @@ def lift(sim, body, x: float, y_to: float, speed_m_s: float, park_y: float, chun
 
 def _clump_geometry(mat: MaterialSpec) -> dict:
     """``taichi_dem.clump_geometry`` of the material's template, in units of the particle radius."""
-    return td().clump_geometry(np.asarray(mat.shape.members, float))
+    return td().clump_geometry(np.asarray(mat.shape.member_rows, float))
 
 
 def particle_extent(mat: MaterialSpec) -> float:
@@ -95,7 +95,7 @@ def fill_bed(mat: MaterialSpec, xmin: float, ymin: float, xmax: float, ymax: flo
 
 def add_particles(sim, mat: MaterialSpec, x, r, seed: int = 0, angle=None) -> None:
     """Add the material's particles at centres x with bounding radii r from :func:`fill_bed`: discs,
-    or clumps of the ``shape.members`` template (in units of the particle radius) scaled by
+    or clumps of the ``shape.members`` template (its offsets times ``shape.spacing``, in units of the particle radius) scaled by
     r / (extent radius_m), at the given angles [rad] or random ones (``seed``), through
     ``Simulation.add_clumps``."""
     rho = mat.contact.solid_density_kg_m3
@@ -103,7 +103,7 @@ def add_particles(sim, mat: MaterialSpec, x, r, seed: int = 0, angle=None) -> No
         sim.add_discs(x=x, radius=r, density=np.full(len(r), rho))
         return
     r0 = mat.bed.radius_m
-    members = np.asarray(mat.shape.members, float) * r0
+    members = np.asarray(mat.shape.member_rows, float) * r0
     if angle is None:
         angle = np.random.default_rng(seed + 7919).uniform(0.0, 2.0 * math.pi, len(r))
     sim.add_clumps(x=x, members=members, density=rho, angle=angle, scale=np.asarray(r) / (particle_extent(mat) * r0))

@@ -4,7 +4,8 @@ targets, and say how much each target depends on each parameter.
 ``python -m coupling.calibrate NAME --search`` runs it (docs/CALIBRATION.md, "The search"):
 
 1. **Design.** A Latin hypercube (``scipy.stats.qmc.LatinHypercube``) of ``search.trials`` points over
-   the box of ``search.parameters`` (contact keys and their bounds).  Every trial is one calibration
+   the box of ``search.parameters`` (contact keys, and ``shape.spacing`` for a clump's shape, with their
+   bounds).  Every trial is one calibration
    (``python -m coupling.calibrate TRIAL.yaml --seed 1``) run as a child process in a Dask task on the
    sweeps' cluster (:func:`coupling.studies.sweep.start_client`), all on one bed seed, so that the
    trials differ by their parameters and not by their beds (common random numbers).
@@ -44,7 +45,7 @@ from typing import Callable
 import numpy as np
 import yaml
 
-from coupling.core.material import TARGET_KEYS, MaterialSpec, with_contact
+from coupling.core.material import TARGET_KEYS, MaterialSpec, clump_aspect_ratio
 from coupling.io.files import atomic_write_json, atomic_write_text
 
 DESIGN_SEED_BED = 1     # bed seed of every design trial (common random numbers across the design)
@@ -225,12 +226,12 @@ def sensitivities(surfaces: dict[str, Surface], u_opt: np.ndarray, bounds: dict[
 # ---------------------------------------------------------------- trials
 def trial_material(mat: MaterialSpec, params: dict[str, float], solid_density_kg_m3: float | None = None,
                    tag: str = "") -> MaterialSpec:
-    """``mat`` with the searched contact parameters (and the solid density) replaced; its search
-    section dropped (a trial does not search)."""
+    """``mat`` with the searched parameters (contact keys, ``shape.spacing``) and the solid density
+    replaced; its search section dropped (a trial does not search)."""
     changes = dict(params)
     if solid_density_kg_m3 is not None:
         changes["solid_density_kg_m3"] = float(solid_density_kg_m3)
-    m = with_contact(mat, **changes)
+    m = mat.with_searched(**changes)
     raw = m.model_dump(mode="json", exclude_none=True)
     raw.pop("search", None)
     raw["name"] = f"{mat.name}{tag}"
@@ -382,7 +383,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
 
     s = mat.search
     if not s.parameters:
-        raise ValueError("search.parameters: empty; name the contact keys to search and their bounds "
+        raise ValueError("search.parameters: empty; name the contact keys (or shape.spacing) to search and their bounds "
                          "(docs/CALIBRATION.md, The search)")
     bounds = {k: (float(lo), float(hi)) for k, (lo, hi) in s.parameters.items()}
     fit_keys = mat.search_fit_keys()
@@ -504,9 +505,10 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
         "surface": "least squares in the parameters scaled to [0, 1], linear or full quadratic per target by "
                    "the lower leave-one-out error (PRESS)",
         "optimiser": "scipy.optimize.minimize L-BFGS-B on sum ((y - target) / tolerance)^2",
-        "chosen": {**{k: getattr(final.contact, k) for k in bounds},
+        "chosen": {**{k: final.searched_value(k) for k in bounds},
                    "solid_density_kg_m3": final.contact.solid_density_kg_m3,
                    "cohesion_N": final.contact.cohesion_N},
+        "clump_aspect_ratio": clump_aspect_ratio(final.shape.member_rows) if final.shape.kind == "clump" else None,
         "chosen_round": rnd,
         "measured": measured, "pass": passes, "all_pass": all(v for v in passes.values() if v is not None),
         "rounds": rounds, "trials": rows, "n_calibrations_run": runner.n_run,

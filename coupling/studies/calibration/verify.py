@@ -49,7 +49,7 @@ def run_verify(mat: MaterialSpec, out: Path, seeds: tuple[int, ...], *, size: st
     result = {
         "material": mat.name, "size": size, "seeds": [k for k, _ in got],
         "seeds_failed": [k for k in seeds if res.get(f"verify_seed{k}") is None],
-        "chosen": {**{k: getattr(mat.contact, k) for k in searched},
+        "chosen": {**{k: mat.searched_value(k) for k in searched},
                    "solid_density_kg_m3": mat.contact.solid_density_kg_m3},
         "measured": measured, "pass": passes,
         "all_pass": all(v for v in passes.values() if v is not None),
