@@ -310,9 +310,9 @@ def test_library_materials_load_with_cited_targets(name):
         refined = REFINED_AFTER_SEARCH.get(name, ()) if ver.is_file() else ()
         for k, x in chosen.items():
             if k in refined:
-                assert getattr(m.contact, k) != x and getattr(m.contact, k) == v["chosen"][k], k
+                assert m.searched_value(k) != x and m.searched_value(k) == v["chosen"][k], k
             elif k not in reset:
-                assert getattr(m.contact, k) == x, k      # exactly the parameters the search chose
+                assert m.searched_value(k) == x, k      # exactly the parameters the search chose
         if reset:
             # re-verified after the density box's reset (docs/CALIBRATION.md, "Bulk density"): rho_s
             # = target / phi_2D of the new box, and cohesion_N scaled with it (the heap's Bond number)
