@@ -248,6 +248,25 @@ def test_search_varies_the_clump_shape_by_its_spacing_and_writes_template_and_fa
     assert res["rounds"][-1]["sensitivity"]["repose_deg"]["shape.spacing"]["per_unit"] == pytest.approx(15.0, rel=0.05)
 
 
+def test_design_on_several_beds_fits_their_mean_scatter(tmp_path):
+    # search.design_seeds [1, 2, 3]: every design point on the three beds, the surfaces through all
+    # 27 trials; the synthetic soil's bed scatter (0.3 sin 7k on both angles) then enters the choice
+    # as its mean over the three beds
+    mat = synthetic_material(tmp_path, design_seeds=[1, 2, 3])
+    runner = FakeRunner()
+    res = S.run_search(mat, tmp_path / "out", runner=runner, log=lambda *_: None)
+    e = 0.3 * np.mean([math.sin(7.0 * k) for k in (1, 2, 3)])
+    sol = np.linalg.solve([[8.0, 30.0], [10.0, 20.0]], [13.0 - e, 12.0 - e])
+    assert [res["chosen"]["friction"], res["chosen"]["rolling_friction"]] == pytest.approx(sol, abs=0.01)
+    # the repose surface is the synthetic plane plus that mean scatter, fitted through all 27 trials
+    sens = res["rounds"][-1]["sensitivity"]["repose_deg"]
+    assert sens["friction"]["per_unit"] == pytest.approx(8.0, rel=0.02)
+    design = [n for n in runner.names if "_design" in n]
+    assert len(design) == 27 and "004_design_seed2" in design and runner.n_run == 27 + 3
+    assert res["design"]["bed_seeds"] == [1, 2, 3]
+    assert sorted({tuple(t["seeds"]) for t in res["trials"] if t["role"] == "design"}) == [(1,), (2,), (3,)]
+
+
 def test_search_refits_when_a_verification_fails(tmp_path):
     """A target of 2 x 0.3 deg tolerance that the bed scatter (+-0.3 deg) can miss: the loop refits
     with the verification runs added, and stops after search.rounds."""
@@ -316,6 +335,8 @@ BAD_SEARCH = [
     ({"parameters": {"friction": [0.1, 0.9]}, "fit": ["bulk_density_kg_m3"]}, "search: fit: 'bulk_density_kg_m3' cannot be fitted"),
     ({"parameters": {"friction": [0.1, 0.9]}, "trials": 1}, "search.trials"),
     ({"parameters": {"friction": [0.1, 0.9]}, "verify_seeds": []}, "search.verify_seeds"),
+    ({"parameters": {"friction": [0.1, 0.9]}, "design_seeds": [1, 1]}, "search: design_seeds: need distinct"),
+    ({"parameters": {"friction": [0.1, 0.9]}, "design_seeds": []}, "search.design_seeds"),
 ]
 
 

@@ -287,6 +287,11 @@ class SearchSection(_Section):
     seed: int = Field(0, ge=0, description="seed of the design")
     verify_seeds: tuple[int, ...] = Field((1, 2), min_length=1, max_length=16,
                                           description="bed seeds of each verification")
+    design_seeds: tuple[int, ...] = Field(
+        (1,), min_length=1, max_length=8,
+        description="bed seeds of every design trial: each design point is calibrated on each of them (the "
+                    "same beds for every point: common random numbers), and the surfaces fit every bed, so "
+                    "k seeds cut the beds' scatter in the fit by sqrt(k) at k times the cost")
 
     @model_validator(mode="after")
     def _check(self):
@@ -306,6 +311,10 @@ class SearchSection(_Section):
                 except ValidationError as exc:
                     msg = exc.errors()[0]["msg"]
                     raise ValueError(f"parameters.{k}: bound {v} is outside {section}.{key}'s range ({msg})") from None
+        for name in ("verify_seeds", "design_seeds"):
+            seeds = getattr(self, name)
+            if any(k < 0 for k in seeds) or len(set(seeds)) != len(seeds):
+                raise ValueError(f"{name}: need distinct non-negative bed seeds (got {list(seeds)})")
         for k in self.fit:
             if k not in FITTABLE:
                 raise ValueError(f"fit: {k!r} cannot be fitted (allowed: {', '.join(FITTABLE)}; "

@@ -6,9 +6,11 @@ targets, and say how much each target depends on each parameter.
 1. **Design.** A Latin hypercube (``scipy.stats.qmc.LatinHypercube``) of ``search.trials`` points over
    the box of ``search.parameters`` (contact keys, and ``shape.spacing`` for a clump's shape, with their
    bounds).  Every trial is one calibration
-   (``python -m coupling.calibrate TRIAL.yaml --seed 1``) run as a child process in a Dask task on the
-   sweeps' cluster (:func:`coupling.studies.sweep.start_client`), all on one bed seed, so that the
-   trials differ by their parameters and not by their beds (common random numbers).
+   (``python -m coupling.calibrate TRIAL.yaml --seeds K``) run as a child process in a Dask task on the
+   sweeps' cluster (:func:`coupling.studies.sweep.start_client`), on each bed seed of
+   ``search.design_seeds`` (default bed 1 alone), the same beds for every point, so that the trials
+   differ by their parameters and not by their beds (common random numbers); with k beds a point
+   has k trials, and the surfaces fit them all.
 2. **Fit.** A response surface per target over the parameters scaled to [0, 1], by least squares:
    linear or full quadratic, whichever predicts the trials left out one at a time better (the PRESS
    statistic; the quadratic needs two spare trials).  Its residual standard deviation and its
@@ -48,7 +50,6 @@ import yaml
 from coupling.core.material import TARGET_KEYS, MaterialSpec, clump_aspect_ratio
 from coupling.io.files import atomic_write_json, atomic_write_text
 
-DESIGN_SEED_BED = 1     # bed seed of every design trial (common random numbers across the design)
 
 
 # ---------------------------------------------------------------- design and response surfaces
@@ -397,12 +398,17 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
     rows: list[dict] = []       # every finished calibration: params, seeds, measured, role
     try:
         design = latin_hypercube(bounds, s.trials, s.seed)
-        log(f"calibrate --search: {mat.name}: {s.trials} design trials over {', '.join(bounds)}; fitting "
+        log(f"calibrate --search: {mat.name}: {s.trials} design trials over {', '.join(bounds)} on beds "
+            f"{list(s.design_seeds)}; fitting "
             f"{', '.join(fit_keys)}; up to {s.rounds} verification rounds on beds {list(s.verify_seeds)}")
-        jobs = [(f"{i:03d}_design", trial_material(mat, p, tag=f"_trial{i:03d}"), (DESIGN_SEED_BED,))
-                for i, p in enumerate(design)]
-        res = runner.run(jobs)
-        for (name, _, seeds), p in zip(jobs, design):
+        ds = tuple(s.design_seeds)
+        # one job per design point and bed; a single bed keeps the name "NNN_design" (a rerun of an
+        # earlier search's --out reuses its trials)
+        jobs = [(f"{i:03d}_design" + (f"_seed{k}" if len(ds) > 1 else ""),
+                 trial_material(mat, p, tag=f"_trial{i:03d}"), (k,), p)
+                for i, p in enumerate(design) for k in ds]
+        res = runner.run([j[:3] for j in jobs])
+        for name, _, seeds, p in jobs:
             if res.get(name) is not None:
                 rows.append({"name": name, "role": "design", "params": p, "seeds": list(seeds),
                              "measured": measured_of(res[name])})
@@ -413,7 +419,9 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
             # each target's surface from the trials that measured it: a jammed heap (no repose) still
             # tells the shear box's and the density's surfaces what its parameters give
             per = {k: [r for r in rows if math.isfinite(r["measured"][k])] for k in keys_needed}
-            short = {k: len(v) for k, v in per.items() if len(v) < len(bounds) + 2}
+            # a surface needs distinct points: replicate beds of one point (design_seeds) count once
+            distinct = {k: len({tuple(r["params"][b] for b in bounds) for r in v}) for k, v in per.items()}
+            short = {k: n for k, n in distinct.items() if n < len(bounds) + 2}
             if short:
                 raise RuntimeError("too few trials measured " + ", ".join(f"{k} ({n})" for k, n in short.items())
                                    + f"; a fit needs {len(bounds) + 2}: see the trials' logs in {out / 'trials'}")
@@ -501,7 +509,7 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
         "material": mat.name, "size": size, "parameters": {k: list(v) for k, v in bounds.items()},
         "fit": list(fit_keys), "targets": {k: {"value": v, "tolerance": t} for k, (v, t) in targets.items()},
         "design": {"kind": "Latin hypercube (scipy.stats.qmc, random-cd)", "trials": s.trials, "seed": s.seed,
-                   "bed_seed": DESIGN_SEED_BED},
+                   "bed_seeds": list(s.design_seeds)},
         "surface": "least squares in the parameters scaled to [0, 1], linear or full quadratic per target by "
                    "the lower leave-one-out error (PRESS)",
         "optimiser": "scipy.optimize.minimize L-BFGS-B on sum ((y - target) / tolerance)^2",
