@@ -51,7 +51,6 @@ from coupling.core.material import TARGET_KEYS, MaterialSpec, clump_aspect_ratio
 from coupling.io.files import atomic_write_json, atomic_write_text
 
 
-
 # ---------------------------------------------------------------- design and response surfaces
 def latin_hypercube(bounds: dict[str, tuple[float, float]], n: int, seed: int) -> list[dict[str, float]]:
     """``n`` points of a Latin hypercube over the box ``bounds`` (scipy.stats.qmc, optimised for
