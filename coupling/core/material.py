@@ -174,7 +174,9 @@ class ShapeSection(_Section):
 def clump_aspect_ratio(rows) -> float:
     """Length over width of a clump of member rows (dx, dy, r): its extents along the principal axes of
     the members' centres (second moments weighted by the member areas, r^2), each the span of
-    (centre . axis +- r) over the members [-]; 1 for a disc, (L + 2 r) / (2 r) for two equal discs L apart."""
+    (centre . axis +- r) over the members [-]; 1 for a disc, (L + 2 r) / (2 r) for two equal discs L apart.
+    Where the second moments are isotropic (an equilateral triangle) the axes are arbitrary and the
+    ratio is near 1: such a shape is better described by its spacing."""
     a = np.asarray(rows, float)
     c, w = a[:, :2], a[:, 2] ** 2
     g = (w[:, None] * c).sum(0) / w.sum()
