@@ -450,6 +450,13 @@ def with_bed(mat: MaterialSpec, **changes) -> MaterialSpec:
     return replace_section(mat, "bed", **changes)
 
 
+def stored_spec(raw: dict) -> dict:
+    """A material stored by an earlier run (the ``material_spec`` of a study or a verify file), as this
+    code validates and dumps it: a key added since (``shape.spacing``) appears at its default, so
+    the record compares equal to the material that ran it."""
+    return MaterialSpec.model_validate(raw).model_dump(mode="json")
+
+
 def material_path(name_or_path: str | Path) -> Path:
     """A path as given, or a bare name resolved to ``configs/materials/NAME.yaml``."""
     p = Path(name_or_path)

@@ -498,9 +498,9 @@ def _pooled_setting(d: dict, key: str):
     material the study ran), less its ``calibrated`` record (no run reads it)."""
     v = d.get(key)
     if key == "material_spec" and v:
-        from coupling.core.material import MaterialSpec
+        from coupling.core.material import stored_spec
 
-        return {k: x for k, x in MaterialSpec.model_validate(v).model_dump(mode="json").items() if k != "calibrated"}
+        return {k: x for k, x in stored_spec(v).items() if k != "calibrated"}
     if key == "sizes" and v is not None:
         return {"heap": "metres", **v}
     return v

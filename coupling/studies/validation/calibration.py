@@ -34,7 +34,7 @@ def case_id(material: str, short: str) -> str:
 @case_group("calibration", [(case_id(m, s), f"{m}: calibrated {what} against its cited target")
                             for m in MATERIALS for s, _, _, what in QUANTITIES])
 def calibrated_materials(ctx: Context) -> dict[str, Measured]:
-    from coupling.core.material import MaterialSpec, load_material
+    from coupling.core.material import load_material, stored_spec
 
     out = {}
     for m in MATERIALS:
@@ -44,8 +44,7 @@ def calibrated_materials(ctx: Context) -> dict[str, Measured]:
             ver = json.loads(vpath.read_text())
             mat = load_material(m)
             spec = mat.model_dump(mode="json")
-            # the record as validated now: a key added since at its default is the material it ran
-            rec = MaterialSpec.model_validate(ver["material_spec"]).model_dump(mode="json")
+            rec = stored_spec(ver["material_spec"])     # a key added since at its default
             stale = [k for k in VERIFIED_SECTIONS if rec.get(k) != spec.get(k)]
             for s, key, kind, _ in QUANTITIES:
                 out[case_id(m, s)] = (RuntimeError(f"{vpath.name}: stale, the material's {', '.join(stale)} changed "
