@@ -462,8 +462,9 @@ def test_clump_material_builds_and_settles(taichi_runtime):
 
 
 def test_a_clumps_spacing_reaches_the_engine_and_its_aspect_ratio_is_the_closed_form(taichi_runtime):
-    """shape.spacing s multiplies the template's offsets: each clump a calibration scene builds has its two members s x 0.8 r apart at its own size, and the clump's aspect
-    ratio is (L + 2 r_m) / (2 r_m), the closed form of two equal discs L apart."""
+    """shape.spacing s multiplies the template's offsets: each clump a calibration scene builds has
+    its two members s x 0.8 r apart at its own size, and the clump's aspect ratio is
+    (L + 2 r_m) / (2 r_m), the closed form of two equal discs L apart."""
     import taichi_dem as td
     from coupling.core.material import clump_aspect_ratio, replace_section
     from coupling.studies.calibration.scene import add_particles, fill_bed, particle_extent

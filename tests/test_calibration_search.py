@@ -200,12 +200,16 @@ class ShapeRunner(FakeRunner):
     """The synthetic soil with the clump's spacing s in the rolling friction's place (mr = 0.5 (s - 0.6)):
     a shape that interlocks more raises every angle.  Records the clumps each trial would build."""
 
+    def __init__(self):
+        super().__init__()
+        self.rows: list[tuple] = []
+
     def run(self, jobs):
         out = {}
         for name, mat, seeds in jobs:
             self.n_run += 1
             self.names.append(name)
-            self.rows = getattr(self, "rows", []) + [mat.shape.member_rows]
+            self.rows.append(mat.shape.member_rows)
             c = mat.contact
             m = synthetic({"friction": c.friction, "rolling_friction": 0.5 * (mat.shape.spacing - 0.6)},
                           c.solid_density_kg_m3, seeds[0])
