@@ -123,14 +123,17 @@ class FakeRunner:
         self.n_run = 0
         self.names: list[str] = []
 
+    def soil(self, mat, seed: int) -> dict:
+        c = mat.contact
+        return synthetic({"friction": c.friction, "rolling_friction": c.rolling_friction},
+                         c.solid_density_kg_m3, seed)
+
     def run(self, jobs):
         out = {}
         for name, mat, seeds in jobs:
             self.n_run += 1
             self.names.append(name)
-            c = mat.contact
-            m = synthetic({"friction": c.friction, "rolling_friction": c.rolling_friction},
-                          c.solid_density_kg_m3, seeds[0])
+            m = self.soil(mat, seeds[0])
             out[name] = {**m, "seeds": list(seeds), "material_spec": mat.model_dump(mode="json")}
         return out
 
@@ -204,17 +207,11 @@ class ShapeRunner(FakeRunner):
         super().__init__()
         self.rows: list[tuple] = []
 
-    def run(self, jobs):
-        out = {}
-        for name, mat, seeds in jobs:
-            self.n_run += 1
-            self.names.append(name)
-            self.rows.append(mat.shape.member_rows)
-            c = mat.contact
-            m = synthetic({"friction": c.friction, "rolling_friction": 0.5 * (mat.shape.spacing - 0.6)},
-                          c.solid_density_kg_m3, seeds[0])
-            out[name] = {**m, "seeds": list(seeds), "material_spec": mat.model_dump(mode="json")}
-        return out
+    def soil(self, mat, seed: int) -> dict:
+        self.rows.append(mat.shape.member_rows)
+        c = mat.contact
+        return synthetic({"friction": c.friction, "rolling_friction": 0.5 * (mat.shape.spacing - 0.6)},
+                         c.solid_density_kg_m3, seed)
 
 
 def test_search_varies_the_clump_shape_by_its_spacing_and_writes_template_and_factor(tmp_path):
