@@ -194,6 +194,11 @@ def test_search_meets_known_targets_and_writes_a_calibrated_material(tmp_path):
     assert cal.contact.friction == pytest.approx(res["chosen"]["friction"])
     assert cal.calibrated.repose_deg == pytest.approx(res["measured"]["repose_deg"]["mean"])
     assert "--search" in cal.calibrated.measured_by and cal.search == mat.search
+    # every calibrated value is this search's: the line through the origin that the starting file
+    # (dry_sand's verify) recorded is not carried into a material that was never measured for it
+    origin = res["measured"]["friction_angle_origin_deg"]["mean"]
+    assert mat.calibrated.friction_angle_origin_deg is not None
+    assert cal.calibrated.friction_angle_origin_deg == origin != mat.calibrated.friction_angle_origin_deg
     js = json.loads((tmp_path / "out" / "search.json").read_text())
     assert js["measured"]["repose_deg"]["n"] == 3 and len(js["trials"]) == 12
     assert (tmp_path / "out" / "search.png").stat().st_size > 0

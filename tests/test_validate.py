@@ -256,6 +256,26 @@ def test_update_reruns_some_cases_and_keeps_the_others(tmp_path, taichi_runtime)
     assert main(["--out", str(tmp_path), "--cases", "contact", "--update"]) == 2
 
 
+def test_some_cases_without_update_leave_the_committed_report(tmp_path, monkeypatch, taichi_runtime):
+    """``--cases`` without ``--update`` or ``--out`` writes its report, which lists those cases
+    alone, to runs/validation_cases: it never replaces the committed docs/VALIDATION.md."""
+    import coupling.studies.validate as V
+
+    monkeypatch.setattr(V, "REPO", tmp_path)
+    (tmp_path / "docs").mkdir()
+    committed = tmp_path / "docs" / "VALIDATION.md"
+    committed.write_text("the committed report")
+    rc = V.main(["--cases", "calibration."])
+    assert committed.read_text() == "the committed report"
+    assert not (tmp_path / "docs" / "validation").exists()
+    doc = json.loads((tmp_path / "runs" / "validation_cases" / "validation" / "results.json").read_text())
+    assert doc["cases"] and all(c["id"].startswith("calibration.") for c in doc["cases"])
+    assert rc in (0, 1)
+    # the other defaults: every case into docs, --quick into runs/validation_quick
+    assert V.default_out(quick=False, partial=False) == tmp_path / "docs"
+    assert V.default_out(quick=True, partial=True) == tmp_path / "runs" / "validation_quick"
+
+
 def test_the_cycle_fill_case_finds_its_commands_in_the_envelope_record(tmp_path):
     # physical.fill_at_3_bucket_lengths is one bed; the envelope cell with the cycle's own dig
     # commands is an ensemble of other beds, found by matching the commands (not by position)

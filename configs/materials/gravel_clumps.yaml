@@ -4,6 +4,8 @@
 # resistance alone (round discs topped out near 23 deg, docs/CALIBRATION.md).
 # The contact values below are the search's starting point (NOT calibrated): its first 6 design trials
 # reposed at 22.7-24.3 deg over the whole box (docs/CALIBRATION.md, "Gravel of triangular clumps").
+# Twenty-third session: with the triangle's lobes pulled apart (shape.spacing 1.45) three heaps stood at
+# 27.4-30.1 deg (docs/img/calibration/gravel_clumps_lobed_heaps_s23.json), so the search now varies the spacing.
 name: gravel_clumps
 description: dry gravel, 6-50 mm; angular fragments as three-disc clumps
 contact:
@@ -30,7 +32,7 @@ targets:
   bulk_stiffness_Pa: {value: 1.35e8, tolerance: 6.6e7, source: "Bowles, Foundation Analysis and Design, 5th ed. (1996), Table 5-6 ranges of the static modulus E_s; constrained modulus M = 1.35 E_s (nu = 0.3): loose sand and gravel E_s 50-150 MPa"}
 calibrated: {}
 search:                           # python -m coupling.calibrate gravel_clumps --search --size quick (docs/CALIBRATION.md)
-  parameters: {friction: [0.3, 1.0], rolling_friction: [0.05, 0.45]}
+  parameters: {friction: [0.5, 1.0], rolling_friction: [0.05, 0.5], shape.spacing: [1.0, 1.45]}
   trials: 12
   rounds: 2
   verify_seeds: [1, 2, 3, 4]

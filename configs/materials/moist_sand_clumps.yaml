@@ -11,7 +11,12 @@
 # intercept (1.1 kPa) and the bulk density (1802 kg/m^3) meet their targets; the peak friction angle
 # (36.7 deg, interval 34.5-38.8) misses its 34 +- 2 by 0.7 deg; the stiffness (0.83 MPa on the struck-off
 # specimen, twentieth session) is 29x short. Friction 0.40 and 0.50 moved no angle beyond the beds' scatter.
-# Nor did rolling friction 0.22 with a 42 N pull (twenty-first session: peak 37.4 deg on the same 12 beds).
+# Nor did rolling friction 0.22 with a 42 N pull (twenty-first session: peak 37.4 deg on the same 12 beds),
+# nor a search with three beds a design point (twenty-third session: its choice, friction 0.36, rolling
+# friction 0.15, pull 32 N, peaked at 37.0 deg on the 12 beds). Over the five sets the 60 beds peak at
+# 37.2 [36.1, 38.3] deg (docs/CALIBRATION.md, "Twenty-third session"). The same file at --size full peaks at
+# 30.7 [29.1, 32.2] deg on 4 beds, and the larger box's peak still moves with the shear speed: the quick
+# peak is the quick box's, and neither box's peak is converged yet.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:

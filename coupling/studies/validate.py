@@ -4,7 +4,8 @@ the report.
 Writes ``DIR/VALIDATION.md``, figures under ``DIR/validation/`` and ``DIR/validation/results.json``
 (every case, machine-readable; figure paths relative to DIR).  The default DIR is ``docs`` for the full run (the committed report)
 and ``runs/validation_quick`` for ``--quick`` (reduced sizes, for the test suite), so a quick run
-never overwrites the committed report unless asked to.  Exit status: 0 when every case passes,
+never overwrites the committed report unless asked to; ``--cases`` without ``--update`` writes to
+``runs/validation_cases``, since its report holds those cases alone.  Exit status: 0 when every case passes,
 1 when any case fails, errors or lacks its reference (the report is still written, with every case),
 2 on bad arguments.
 """
@@ -90,7 +91,8 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m coupling.validate", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="reduced sizes (about 2-3 minutes on 2 cores)")
     p.add_argument("--out", help="folder for VALIDATION.md and validation/*.png "
-                                 "(default: docs, or runs/validation_quick with --quick)")
+                                 "(default: docs; runs/validation_quick with --quick; runs/validation_cases with "
+                                 "--cases but not --update)")
     p.add_argument("--references", default=str(DEFAULT_REFERENCES),
                    help="YAML of references, sources and tolerances keyed by case id")
     p.add_argument("--cases", nargs="+", metavar="PREFIX",
@@ -116,6 +118,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def default_out(*, quick: bool, partial: bool) -> Path:
+    """The report's folder when --out is not given: ``docs`` (the committed report) for a full run of
+    every case or a ``--cases ... --update``; ``runs/validation_quick`` for ``--quick``; and
+    ``runs/validation_cases`` for some cases without ``--update``, whose report would list those
+    cases alone and must not replace the committed one."""
+    if quick:
+        return REPO / "runs" / "validation_quick"
+    return REPO / "runs" / "validation_cases" if partial else REPO / "docs"
+
+
 def main(argv: list[str] | None = None) -> int:
     p = _parser()
     try:
@@ -130,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as e:
         print(f"coupling.studies.validate: --references: {e}", file=sys.stderr)
         return 2
-    out = Path(a.out) if a.out else (REPO / "runs" / "validation_quick" if a.quick else REPO / "docs")
+    out = Path(a.out) if a.out else default_out(quick=a.quick, partial=bool(a.cases) and not a.update)
     fig_dir = out / "validation"
     earlier = None
     if a.update:

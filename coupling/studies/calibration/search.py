@@ -489,14 +489,13 @@ def run_search(mat: MaterialSpec, out: Path, *, size: str = "quick", workers: in
         if runner is not None:
             runner.close()
     vmat, measured, passes, rnd, _ = choice
-    from coupling.core.material import replace_section
-
-    calibrated = {k: measured[k]["mean"] for k in TARGET_KEYS if measured[k]["mean"] is not None}
+    calibrated = {k: measured[k]["mean"] for k in (*TARGET_KEYS, "friction_angle_origin_deg")
+                  if (measured.get(k) or {}).get("mean") is not None}
     seeds = " ".join(map(str, s.verify_seeds))
     calibrated["measured_by"] = (f"python -m coupling.calibrate {mat.name} --search (size {size}), "
                                  f"round {rnd}: means over beds {seeds}")
-    final = replace_section(vmat, "calibrated", **calibrated)
-    raw = final.model_dump(mode="json", exclude_none=True)
+    raw = vmat.model_dump(mode="json", exclude_none=True)
+    raw["calibrated"] = calibrated       # this search's values only: none left from the file it started from
     raw["name"] = mat.name
     raw["search"] = mat.search.model_dump(mode="json")
     final = MaterialSpec.model_validate(raw)
