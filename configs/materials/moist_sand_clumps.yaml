@@ -15,8 +15,8 @@
 # nor a search with three beds a design point (twenty-third session: its choice, friction 0.36, rolling
 # friction 0.15, pull 32 N, peaked at 37.0 deg on the 12 beds). Over the five sets the 60 beds peak at
 # 37.2 [36.1, 38.3] deg (docs/CALIBRATION.md, "Twenty-third session"). The same file at --size full peaks at
-# 30.7 [29.1, 32.2] deg on 4 beds, and the larger box's peak still moves with the shear speed: the quick
-# peak is the quick box's, and neither box's peak is converged yet.
+# 30.7 [29.1, 32.2] deg on 4 beds, and the full box at two other shear speeds at 34.3 and 34.6: the peak
+# moves by 2-4 deg with the box and the speed, more than its 2-degree tolerance.
 name: moist_sand_clumps
 description: moist (damp) sand, elongated grains as two-disc clumps, capillary bridges
 contact:
